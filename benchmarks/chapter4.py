@@ -64,6 +64,7 @@ class Reproduction:
         seconds = time.perf_counter() - t0
         data = summary.to_dict()
         data["seconds"] = seconds
+        data["trial_seconds"] = trial_seconds(self.out / key)
         self.results["experiments"][key] = data
         print(
             f"  {key}: {len(summary.runs)} runs of {optimiser} in {seconds:.0f} s; "
@@ -105,6 +106,20 @@ class Reproduction:
             self.pool.shutdown()
         self.save()
         print(f"section {self.args.section} done in {time.perf_counter() - self.started:.0f} s")
+
+
+def trial_seconds(directory: Path) -> float:
+    """Time spent in the trials (ask, episodes, tell) of every run logged in ``directory``.
+
+    Summed from the trial logs, so it counts the work of earlier, interrupted
+    invocations that a resumed one skips (whose own wall time is then short).
+    """
+    total = 0.0
+    for log in sorted(directory.glob("run-*.jsonl")):
+        for line in log.read_text().splitlines()[1:]:
+            timing = json.loads(line)["timing"]
+            total += timing["ask"] + timing["evaluate"] + timing["tell"]
+    return total
 
 
 def within(summary, optimum, fraction: float = 0.05) -> int:
@@ -375,7 +390,13 @@ def _stats(values) -> str:
 def render(path: Path) -> str:
     """Markdown tables of one section's ``results-<section>.json``."""
     data = json.loads(path.read_text())
-    lines = [f"Section {data['section']}: {data['seconds'] / 60:.1f} minutes in all.", ""]
+    experiments = data.get("experiments", {})
+    trials = sum(e.get("trial_seconds", e["seconds"]) for e in experiments.values())
+    lines = [
+        f"Section {data['section']}: {data['seconds'] / 60:.1f} minutes for this invocation; "
+        f"{trials / 60:.1f} minutes of trials in all (over every invocation and worker).",
+        "",
+    ]
     optima = data.get("optima", {})
     if optima:
         lines += ["| brute-force optimum | theta | return (fresh episodes) |", "|---|---|---|"]
@@ -383,11 +404,10 @@ def render(path: Path) -> str:
             theta = ", ".join(f"{v:.3f}" for v in bf["theta"])
             lines.append(f"| {key} | ({theta}) | {bf['value']:.4f} ± {bf['value_se']:.4f} |")
         lines.append("")
-    experiments = data.get("experiments", {})
     if experiments:
         lines += [
             "| experiment | optimiser | runs | trials | samples | recommended theta (mean ± sd) "
-            "| return (mean ± sd) | best, worst run | minutes |",
+            "| return (mean ± sd) | best, worst run | trial minutes |",
             "|---|---|---|---|---|---|---|---|---|",
         ]
         for key, e in experiments.items():
@@ -398,12 +418,15 @@ def render(path: Path) -> str:
             lines.append(
                 f"| {key} | {cfg['optimiser']} | {len(rets)} | {cfg['trials']} | {cfg['samples']} "
                 f"| {theta} | {_stats(rets)} | {rets.max():.3f}, {rets.min():.3f} "
-                f"| {e['seconds'] / 60:.1f} |"
+                f"| {e.get('trial_seconds', e['seconds']) / 60:.1f} |"
             )
         lines.append("")
     for key in ("headline", "within"):
         if key in data:
-            lines += ["| runs | within 5% | within 10% |", "|---|---|---|"]
+            lines += [
+                "| of 10 runs (36 + 64 trials) | within 5% of the optimum | within 10% |",
+                "|---|---|---|",
+            ]
             for name, w in data[key].items():
                 lines.append(f"| {name} | {w['within_5']} | {w['within_10']} |")
             lines.append("")

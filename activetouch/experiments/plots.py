@@ -145,6 +145,7 @@ def surface(
         "values": np.asarray(values).tolist(),
         "names": list(names),
         "mark": None if mark is None else np.asarray(mark).tolist(),
+        "points": None if points is None else np.asarray(points).tolist(),
     }
     return _save(fig, path, data)
 
@@ -156,7 +157,7 @@ def response_surface(
     a, b = (np.asarray(g, dtype=float) for g in grid)
     cells = np.stack(np.meshgrid(a, b, indexing="ij"), axis=-1).reshape(-1, 2)
     mean, _ = optimiser.posterior(cells)
-    points = np.asarray(optimiser.state_dict().get("x", []), dtype=float).reshape(-1, 2)
+    points = np.asarray(optimiser.X, dtype=float).reshape(-1, 2)
     return surface(
         (a, b),
         np.asarray(mean).reshape(a.size, b.size),
@@ -186,7 +187,7 @@ def noise_levels(
         ax.set_title(f"mean of {k} episode{'s' if k > 1 else ''}")
         ax.set_xlabel("focal point (mm)")
         data[str(k)] = r.tolist()
-    axes[0].set_ylabel(f"return (threshold {threshold:g})")
+    axes[0].set_ylabel(f"return (threshold {threshold:.3g})")
     fig.tight_layout()
     return _save(fig, path, data)
 

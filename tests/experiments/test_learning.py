@@ -86,3 +86,20 @@ def test_brute_force_optimum_is_reevaluated(spec):
     assert abs(bf.value - bf.mean[1, 1]) < 0.06 and bf.value_se < 0.01
     d = bf.to_dict()
     assert d["theta"] == [0.35, -20.0] and len(d["mean"]) == 3
+
+
+def test_response_surface_overlays_the_trials(tmp_path):
+    from activetouch.search import Bounds
+    from activetouch.search.bayesopt import BayesOpt
+
+    bo = BayesOpt(Bounds([0.0, -40.0], [1.0, 0.0]), acquisition="ucb", n_init=9, rng=0)
+    for _ in range(12):
+        x = bo.ask()
+        bo.tell(x, -((x[:, 0] - 0.4) ** 2) - ((x[:, 1] + 20.0) / 40.0) ** 2)
+    grid = (np.linspace(0.0, 1.0, 5), np.linspace(-40.0, 0.0, 6))
+    path = plots.response_surface(bo, grid, tmp_path / "gp.png")
+    data = json.loads(path.with_suffix(".json").read_text())
+    assert np.asarray(data["values"]).shape == (5, 6)
+    np.testing.assert_allclose(data["points"], bo.X)
+    np.testing.assert_allclose(data["mark"], bo.recommend())
+    assert np.argmax(np.asarray(data["values"])[:, 3]) == 2  # the peak's threshold row, 0.5
