@@ -337,7 +337,8 @@ def section_4_3(rep: Reproduction) -> None:
     lo, hi = task.param_bounds
     grid = (
         np.linspace(lo[0], hi[0], rep.budget(10, 4)),
-        np.linspace(lo[1], hi[1], rep.budget(10, 4)),
+        # 2.5 degree steps: the return is sharp in the offset around its optimum
+        np.linspace(lo[1], hi[1], rep.budget(37, 4)),
     )
     bf = rep.optimum(
         "contour", task, grid, rep.budget(10, 2), seed=6, refine_samples=rep.budget(50, 4)
@@ -428,7 +429,8 @@ def render(path: Path) -> str:
                 "|---|---|---|",
             ]
             for name, w in data[key].items():
-                lines.append(f"| {name} | {w['within_5']} | {w['within_10']} |")
+                label = f"c = {name}" if key == "within" else name
+                lines.append(f"| {label} | {w['within_5']} | {w['within_10']} |")
             lines.append("")
     for key, title in (("table_4_2", "Table 4.2"), ("table_4_3", "Table 4.3")):
         if key in data:
@@ -441,7 +443,7 @@ def render(path: Path) -> str:
             for r in data[key]:
                 lines.append(
                     f"| {r['threshold']:g} | {r['offset']:g} | {r['taps']:.0f} | "
-                    f"{r['active_length']:.0f} | {r['tracking_error']:.0f} | {r['return']:.3f} |"
+                    f"{r['active_length']:.0f} | {r['tracking_error']:.1f} | {r['return']:.3f} |"
                 )
             lines.append("")
     if "table_4_4" in data:
