@@ -1,8 +1,16 @@
 """Shared test set-up: a session-wide dataset cache, so the user's cache is never touched."""
 
 import os
+import signal
 
 import pytest
+
+# A suite started as a background job by a non-interactive shell inherits an ignored
+# SIGINT, which every child process would inherit too, so the Ctrl-C tests could not
+# interrupt the commands they start. Python's own handler is reset to the default
+# disposition across exec.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(autouse=True, scope="session")

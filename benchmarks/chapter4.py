@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from activetouch.experiments import TaskSpec, brute_force_optimum, learn, plots
+from activetouch.search import TrialLog
 
 C_VALUES = (1.0, 0.1, 0.01, 0.001)
 
@@ -116,14 +117,19 @@ def trial_seconds(directory: Path) -> float:
     """
     total = 0.0
     for log in sorted(directory.glob("run-*.jsonl")):
-        for line in log.read_text().splitlines()[1:]:
-            timing = json.loads(line)["timing"]
+        for record in TrialLog(log).read()[1]:
+            timing = record["timing"]
             total += timing["ask"] + timing["evaluate"] + timing["tell"]
     return total
 
 
-def within(summary, optimum, fraction: float = 0.05) -> int:
-    return int(np.sum(optimum.value - summary.returns() <= fraction * abs(optimum.value)))
+def within(summary, optimum) -> dict[str, int]:
+    """How many runs' returns are within 5% and within 10% of the optimum's."""
+    shortfall = optimum.value - summary.returns()
+    return {
+        f"within_{int(100 * f)}": int(np.sum(shortfall <= f * abs(optimum.value)))
+        for f in (0.05, 0.1)
+    }
 
 
 def section_4_1(rep: Reproduction) -> None:
@@ -223,8 +229,7 @@ def section_4_1(rep: Reproduction) -> None:
     )
     rep.results["headline"] = {
         k: {
-            "within_5": within(v["summary"], best),
-            "within_10": within(v["summary"], best, 0.1),
+            **within(v["summary"], best),
             "runs": len(v["summary"].runs),
         }
         for k, v in limited.items()
@@ -290,13 +295,7 @@ def section_4_2(rep: Reproduction) -> None:
         fig / "4.17-orientation-by-c.png",
         title="orientation: BO-UCB recommendations (threshold > 0.7)",
     )
-    rep.results["within"] = {
-        f"{c:g}": {
-            "within_5": within(by_c[c]["summary"], optima[c]),
-            "within_10": within(by_c[c]["summary"], optima[c], 0.1),
-        }
-        for c in C_VALUES
-    }
+    rep.results["within"] = {f"{c:g}": within(by_c[c]["summary"], optima[c]) for c in C_VALUES}
 
 
 def section_4_3(rep: Reproduction) -> None:

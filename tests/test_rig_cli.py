@@ -29,12 +29,6 @@ POSITIONS = "--positions=-21.2:-18.8:0.4"  # 7 positions, 0.4 mm apart: the filt
 SAFE_POSE = "the arm is at the safe pose [0.0, 0.0, 40.0] mm"
 
 
-def _sigint_default():
-    # A suite started in the background by a non-interactive shell inherits an ignored
-    # SIGINT, and Python then installs no KeyboardInterrupt handler: give the child the default.
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-
-
 def cli(*args):
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1"}
     return subprocess.Popen(
@@ -44,7 +38,6 @@ def cli(*args):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        preexec_fn=_sigint_default,
     )
 
 

@@ -13,12 +13,6 @@ from activetouch.hardware import AbbRobot, WorkspaceLimits
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _sigint_default():
-    # A suite started in the background by a non-interactive shell inherits an ignored
-    # SIGINT, and Python then installs no KeyboardInterrupt handler: give the child the default.
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-
-
 def start(*args):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.Popen(
@@ -28,7 +22,6 @@ def start(*args):
         text=True,
         env=env,
         cwd=ROOT,
-        preexec_fn=_sigint_default,
     )
 
 
