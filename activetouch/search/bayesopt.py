@@ -120,23 +120,50 @@ class GPPosterior:
         k = self._k(self._xs[:, None, :] - self._xs[None, :, :])
         k[np.diag_indices_from(k)] += noise
         chol = _cholesky_with_jitter(k)
-        self._linv = solve_triangular(chol, np.eye(len(k)), lower=True)
-        self._alpha = self._linv.T @ (self._linv @ (targets - self.constant))
+        linv = solve_triangular(chol, np.eye(len(k)), lower=True)
+        self._linv_t = np.ascontiguousarray(linv.T)
+        self._alpha = self._linv_t @ (linv @ (targets - self.constant))
         self.train_x = x
 
     def _k(self, diff: np.ndarray) -> np.ndarray:
-        r2 = np.sum(diff * diff, axis=-1)
+        return self._k_r2(np.sum(diff * diff, axis=-1))
+
+    def _k_r2(self, r2: np.ndarray) -> np.ndarray:
+        """The kernel as a function of the squared scaled distance."""
         if self.kernel == "se":
             return np.exp(-0.5 * r2)
         r = np.sqrt(5.0 * r2)
         return (1.0 + r + r * r / 3.0) * np.exp(-r)
 
+    def mean(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Posterior mean at unit-cube points ``u`` (m, d) and its gradient (m, d), in return units.
+
+        The mean alone costs O(n) per point (the sd costs O(n^2)), and its
+        gradient is analytic, so maximising it (the incumbent) is cheap.
+        """
+        diff = self._xs[None, :, :] - (u * self._inv_ls)[:, None, :]
+        r2 = np.sum(diff * diff, axis=-1)
+        if self.kernel == "se":
+            k = np.exp(-0.5 * r2)
+            dk = k
+        else:
+            r = np.sqrt(5.0 * r2)
+            e = np.exp(-r)
+            k = (1.0 + r + r * r / 3.0) * e
+            # d k / d u for Matern-5/2: (5/3)(1 + r) e^-r (x - u) / ls^2, finite at r = 0
+            dk = (5.0 / 3.0) * (1.0 + r) * e
+        mean = self.y_mean + self.y_std * (self.constant + k @ self._alpha)
+        grad = self.y_std * np.einsum("mn,mnd->md", dk * self._alpha, diff) * self._inv_ls
+        return mean, grad
+
     def __call__(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean and sd at unit-cube points ``u`` (m, d), in return units."""
-        ks = self._k(self._xs[None, :, :] - (u * self._inv_ls)[:, None, :])
+        # DIRECT calls this a thousand times per step with one point: few numpy calls each
+        diff = self._xs[None, :, :] - (u * self._inv_ls)[:, None, :]
+        ks = self._k_r2(np.einsum("mnd,mnd->mn", diff, diff))
         mean = self.constant + ks @ self._alpha
-        v = ks @ self._linv.T
-        var = np.maximum(1.0 - np.sum(v * v, axis=1), 0.0) * self.y_std**2
+        v = ks @ self._linv_t
+        var = np.maximum(1.0 - np.einsum("mn,mn->m", v, v), 0.0) * self.y_std**2
         return self.y_mean + self.y_std * mean, np.sqrt(np.maximum(var, _MIN_VAR))
 
 
@@ -150,12 +177,18 @@ def _hyperparameters(model: SingleTaskGP) -> list[float]:
     return values
 
 
-def _set_hyperparameters(model: SingleTaskGP, values: list[float], dim: int) -> None:
-    """Start a fit from a previous fit's hyperparameters (kept inside their constraints)."""
+def _set_hyperparameters(model: SingleTaskGP, values: list[float], dim: int, start: bool) -> None:
+    """Set a previous fit's hyperparameters: exactly, or (``start``) as a fit's starting point.
+
+    A starting point keeps the noise off its lower bound, where L-BFGS-B can stall.
+    """
     with torch.no_grad():
         model.covar_module.lengthscale = torch.tensor(values[:dim], dtype=torch.float64)
-        lower = model.likelihood.noise_covar.raw_noise_constraint.lower_bound.item()
-        model.likelihood.noise = torch.tensor([max(values[dim], 2.0 * lower)], dtype=torch.float64)
+        noise = values[dim]
+        if start:
+            lower = model.likelihood.noise_covar.raw_noise_constraint.lower_bound.item()
+            noise = max(noise, 2.0 * lower)
+        model.likelihood.noise = torch.tensor([noise], dtype=torch.float64)
         if isinstance(model.mean_module, ConstantMean) and len(values) > dim + 1:
             model.mean_module.constant.fill_(values[dim + 1])
 
@@ -163,12 +196,17 @@ def _set_hyperparameters(model: SingleTaskGP, values: list[float], dim: int) -> 
 _POLISHED_STARTS = 5
 
 
-def _polish(f: Callable[[np.ndarray], np.ndarray], start: np.ndarray) -> tuple[np.ndarray, float]:
-    """Local maximum of ``f`` (vectorised over unit-cube points) from ``start``, by L-BFGS-B."""
+def _polish_mean(posterior: GPPosterior, start: np.ndarray) -> tuple[np.ndarray, float]:
+    """Local maximum of the posterior mean from ``start`` (unit cube), by L-BFGS-B."""
+
+    def neg(v: np.ndarray) -> tuple[float, np.ndarray]:
+        mean, grad = posterior.mean(v[None, :])
+        return -float(mean[0]), -grad[0]
+
     box = [(0.0, 1.0)] * start.size
-    res = minimize(lambda v: -float(f(v[None, :])[0]), start, method="L-BFGS-B", bounds=box)
+    res = minimize(neg, start, jac=True, method="L-BFGS-B", bounds=box)
     x = np.clip(res.x, 0.0, 1.0)
-    return x, float(f(x[None, :])[0])
+    return x, float(posterior.mean(x[None, :])[0][0])
 
 
 def _cholesky_with_jitter(k: np.ndarray) -> np.ndarray:
@@ -274,6 +312,13 @@ class BayesOpt(Optimiser):
         returns, which limits the precision on noise-free objectives with a
         large range (Branin-Hoo); 1e-6 lifts that limit. The noise prior is
         BoTorch's LogNormal(-4, 1).
+    mll_ftol : float
+        Relative tolerance (L-BFGS-B's ``ftol``) of the marginal-likelihood
+        fit, which starts from the previous trial's hyperparameters. SciPy's
+        default, 2.2e-9, spends half of the fits' evaluations on the fourth
+        significant digit of the hyperparameters; 1e-6 halves the time of a
+        500-trial run's fits and moves no lengthscale by more than 0.3%
+        (except along directions where the likelihood is flat).
     torch_threads : int or None
         Torch threads while fitting and optimising (restored afterwards); 1 is
         fastest for GPs of a few hundred points. ``None`` leaves torch's setting.
@@ -291,7 +336,7 @@ class BayesOpt(Optimiser):
     """
 
     requires_ask: ClassVar[bool] = False
-    _state_attrs: ClassVar[tuple[str, ...]] = ("X", "y", "design", "_seed", "_hyper")
+    _state_attrs: ClassVar[tuple[str, ...]] = ("X", "y", "design", "_seed", "_hyper", "_hyper_n")
 
     def __init__(
         self,
@@ -311,6 +356,7 @@ class BayesOpt(Optimiser):
         raw_samples: int = 128,
         torch_threads: int | None = 1,
         min_noise: float = 1e-6,
+        mll_ftol: float = 1e-6,
         rng: RNGLike = None,
     ) -> None:
         super().__init__(bounds, rng)
@@ -346,6 +392,7 @@ class BayesOpt(Optimiser):
         self.raw_samples = raw_samples
         self.torch_threads = torch_threads
         self.min_noise = check_positive(min_noise, "min_noise")
+        self.mll_ftol = check_positive(mll_ftol, "mll_ftol")
         self.options.update(
             acquisition=acquisition,
             xi=xi,
@@ -361,6 +408,7 @@ class BayesOpt(Optimiser):
             num_restarts=self.num_restarts,
             raw_samples=self.raw_samples,
             min_noise=self.min_noise,
+            mll_ftol=self.mll_ftol,
         )
         unit = (
             stratified_design(self.n_init, self.dim, self.rng)
@@ -374,6 +422,9 @@ class BayesOpt(Optimiser):
         # the last fit's hyperparameters (lengthscales, noise, mean): the next fit starts
         # there, so a step's marginal-likelihood fit takes a few L-BFGS iterations, not dozens
         self._hyper: list[float] | None = None
+        # how many observations _hyper was fitted to: a resumed run that refitted the same
+        # data from its own optimum would move it (the fit's tolerance is loose) and diverge
+        self._hyper_n = 0
         self._surrogate: _Surrogate | None = None
 
     @property
@@ -446,15 +497,18 @@ class BayesOpt(Optimiser):
                 ),
                 outcome_transform=Standardize(m=1),
             )
+            refit = self._hyper is None or self._hyper_n != self.n_observations
             if self._hyper is not None:
-                _set_hyperparameters(model, self._hyper, self.dim)
-            mll = ExactMarginalLogLikelihood(model.likelihood, model)
-            with warnings.catch_warnings():
-                # A failed fit is retried from the priors by BoTorch; its warning is noise here.
-                warnings.simplefilter("ignore", OptimizationWarning)
-                fit_gpytorch_mll(mll)
+                _set_hyperparameters(model, self._hyper, self.dim, start=refit)
+            if refit:
+                mll = ExactMarginalLogLikelihood(model.likelihood, model)
+                with warnings.catch_warnings():
+                    # A failed fit is retried from the priors by BoTorch; its warning is noise.
+                    warnings.simplefilter("ignore", OptimizationWarning)
+                    fit_gpytorch_mll(mll, optimizer_kwargs={"options": {"ftol": self.mll_ftol}})
             model.eval()
         self._hyper = _hyperparameters(model)
+        self._hyper_n = self.n_observations
         self._surrogate = _Surrogate(model, self.kernel)
         return self._surrogate
 
@@ -462,26 +516,27 @@ class BayesOpt(Optimiser):
         """Argmax of the posterior mean over the domain (unit cube), and its value.
 
         The posterior mean is a weighted sum of kernels centred on the data,
-        so its maximum lies near the data: L-BFGS-B polishes the best few
-        data points (with ``optimiser="botorch"``, ``optimize_acqf`` on
+        so its maximum lies near the data: L-BFGS-B, on the mean alone and
+        its analytic gradient (:meth:`GPPosterior.mean`), polishes the best
+        few data points (with ``optimiser="botorch"``, ``optimize_acqf`` on
         BoTorch's ``PosteriorMean``). This is the incumbent of PI and EI and
         the recommendation, computed after every trial, so it must be cheap.
         """
         if s.incumbent is None:
             train_x = s.posterior.train_x
-            train_mean = s.posterior(train_x)[0]
+            train_mean = s.posterior.mean(train_x)[0]
             best = int(np.argmax(train_mean))
             u, value = train_x[best].copy(), float(train_mean[best])
             if self.optimiser == "direct":
                 starts = train_x[np.argsort(train_mean)[::-1][:_POLISHED_STARTS]]
                 for start in starts:
-                    x, v = _polish(lambda w: s.posterior(w)[0], start)
+                    x, v = _polish_mean(s.posterior, start)
                     if v > value:
                         u, value = x, v
             else:
                 with self._torch():
                     x = self._optimize_acqf(PosteriorMean(s.model))
-                v = float(s.posterior(x[None, :])[0][0])
+                v = float(s.posterior.mean(x[None, :])[0][0])
                 if v > value:
                     u, value = x, v
             s.incumbent = (u, value)

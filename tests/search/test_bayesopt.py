@@ -80,6 +80,22 @@ def test_closed_form_posterior_matches_botorch(kernel, mean):
     np.testing.assert_allclose(sd, ref_sd, rtol=1e-6, atol=1e-9)
 
 
+@pytest.mark.parametrize("kernel", ["se", "matern52"])
+@pytest.mark.parametrize("mean", ["zero", "constant"])
+def test_posterior_mean_gradient_matches_botorch_autograd(kernel, mean):
+    bo = fitted(kernel=kernel, mean=mean)
+    s = bo._fit()
+    # the training points themselves too: the Matern gradient must be finite at r = 0
+    u = np.vstack([np.random.default_rng(5).random((30, 2)), s.posterior.train_x[:3]])
+    mu, grad = s.posterior.mean(u)
+    x = torch.tensor(u, requires_grad=True)
+    ref = s.model.posterior(x[:, None, :]).mean.sum()
+    (ref_grad,) = torch.autograd.grad(ref, x)
+    np.testing.assert_allclose(mu, s.posterior(u)[0], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(grad, ref_grad.numpy(), rtol=1e-7, atol=1e-8)
+    assert np.all(np.isfinite(grad))
+
+
 @pytest.mark.parametrize("acquisition", ["ei", "pi", "ucb", "gp-ucb"])
 def test_closed_form_acquisitions_match_botorch(acquisition):
     bo = fitted(acquisition=acquisition, xi=0.1, kappa=1.5)
@@ -190,6 +206,7 @@ def test_torch_threads_are_restored():
         ({"n_init": 1}, "n_init"),
         ({"maxfun": 5}, "maxfun"),
         ({"min_noise": 0.0}, "min_noise"),
+        ({"mll_ftol": -1.0}, "mll_ftol"),
     ],
 )
 def test_option_checks(options, match):
