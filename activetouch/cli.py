@@ -365,12 +365,13 @@ def _sim_abb(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise CommandError(f"cannot listen on {args.host}:{args.port}: {exc}") from exc
     host, port = controller.address
-    print(
-        f"simulated ABB controller listening on {host}:{port} "
-        f"(time scale {args.time_scale:g}); Ctrl-C stops it",
-        flush=True,
-    )
+    # announced inside the try: a Ctrl-C right after the announcement is a clean stop too
     try:
+        print(
+            f"simulated ABB controller listening on {host}:{port} "
+            f"(time scale {args.time_scale:g}); Ctrl-C stops it",
+            flush=True,
+        )
         while True:
             time.sleep(3600)
     except KeyboardInterrupt:
