@@ -1,0 +1,114 @@
+"""Variants of BO-UCB on the headline problem (curvature, c = 0.1, 36 + 64 single-sample trials).
+
+Run by hand, from the project root (about 40 s per variant on 2 processes):
+
+    .venv/bin/python benchmarks/headline_variants.py
+
+Each variant runs 10 seeds and scores each recommendation with 5,000 fresh
+episodes; it prints how many land within 5% and 10% of the brute-force
+optimum (-0.2132, docs/results.md), and the fitted lengthscales and the
+share of trials on the one-tap plateau (threshold < 0.2) and on the ridge
+around the optimum. The variants probe the two explanations of section 4.1
+of docs/results.md: the allocation of trials (exploiting the current
+recommendation) and the dynamic range of the returns (the model sees
+returns clipped from below, at a level that leaves the expected return of
+every region that is better than -1.1 unchanged).
+"""
+
+from __future__ import annotations
+
+import argparse
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from activetouch.experiments import TaskSpec
+from activetouch.experiments.brute_force import grid_returns
+from activetouch.search import BayesOpt, Bounds
+
+OPTIMUM = -0.2132
+VARIANTS = {
+    "ucb": {},
+    "exploit every 2nd trial": {"exploit_every": 2},
+    "exploit every 3rd trial": {"exploit_every": 3},
+    "exploit the last 32 trials": {"exploit_last": 32},
+    "model sees max(return, -1.5)": {"clip": -1.5},
+    "model sees returns clipped at their 20% quantile": {"clip_quantile": 0.2},
+}
+
+
+class Variant(BayesOpt):
+    """BO-UCB whose trial allocation or training data is changed by one option."""
+
+    def __init__(self, bounds: Bounds, variant: dict, **options) -> None:
+        super().__init__(bounds, acquisition="ucb", **options)
+        self.variant = variant
+
+    def _ask(self) -> np.ndarray:
+        n, v = self.n_observations, self.variant
+        k = n - self.n_init
+        exploit = n >= self.n_init and (
+            ("exploit_every" in v and k % v["exploit_every"] == v["exploit_every"] - 1)
+            or ("exploit_last" in v and n >= 100 - v["exploit_last"])
+        )
+        if exploit:
+            return self.bounds.from_unit(self._incumbent(self._fit())[0])[None, :]
+        return super()._ask()
+
+    def _fit(self):
+        if self._surrogate is not None or not {"clip", "clip_quantile"} & set(self.variant):
+            return super()._fit()
+        y = self.y
+        level = self.variant.get("clip")
+        if level is None:
+            level = float(np.quantile(y, self.variant["clip_quantile"]))
+        self.y = np.maximum(y, level)
+        try:
+            return super()._fit()
+        finally:
+            self.y = y
+
+
+def one_run(variant: dict, seed: int) -> tuple[float, np.ndarray, float, float]:
+    import torch
+
+    torch.set_num_threads(1)
+    task = TaskSpec("curvature", {"c": 0.1}).task
+    bo = Variant(Bounds(*task.param_bounds), variant, n_init=36, rng=seed)
+    rng = np.random.default_rng(1000 + seed)
+    for _ in range(100):
+        x = bo.ask()
+        bo.tell(x, np.array([task.objective(x[0], rng)]))
+    rec = bo.recommend()
+    value = float(grid_returns(task, rec[None, :], 5000, np.random.default_rng(7))[0].mean())
+    plateau = float(np.mean(bo.X[:, 0] < 0.2))
+    ridge = float(
+        np.mean((bo.X[:, 0] > 0.28) & (bo.X[:, 0] < 0.48) & (bo.X[:, 1] > -28) & (bo.X[:, 1] < -14))
+    )
+    return value, np.array(bo._hyper[:2]), plateau, ridge
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=10)
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    with ProcessPoolExecutor(args.workers) as pool:
+        for name, variant in VARIANTS.items():
+            res = list(pool.map(one_run, [variant] * args.runs, range(args.runs)))
+            values = np.array([r[0] for r in res])
+            ls = np.array([r[1] for r in res])
+            short = OPTIMUM - values
+            print(
+                f"{name}: within 5% {int(np.sum(short <= 0.05 * abs(OPTIMUM)))}, "
+                f"10% {int(np.sum(short <= 0.1 * abs(OPTIMUM)))} of {args.runs}; "
+                f"mean return {values.mean():.3f}; lengthscales (threshold, focal point) "
+                f"median {np.median(ls[:, 0]):.2f}, {np.median(ls[:, 1]):.2f}; trials on the "
+                f"plateau {np.mean([r[2] for r in res]):.0%}, on the ridge "
+                f"{np.mean([r[3] for r in res]):.0%}",
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()
