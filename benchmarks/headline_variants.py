@@ -12,7 +12,9 @@ around the optimum. The variants probe the two explanations of section 4.1
 of docs/results.md: the allocation of trials (exploiting the current
 recommendation) and the dynamic range of the returns (the model sees
 returns clipped from below, at a level that leaves the expected return of
-every region that is better than -1.1 unchanged).
+every region that is better than -1.1 unchanged), and one about the fit
+(every marginal-likelihood fit starts from the priors instead of the
+previous trial's hyperparameters, which can keep it in one mode).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ VARIANTS = {
     "exploit the last 32 trials": {"exploit_last": 32},
     "model sees max(return, -1.5)": {"clip": -1.5},
     "model sees returns clipped at their 20% quantile": {"clip_quantile": 0.2},
+    "every fit from the priors (no warm start)": {"cold": True},
 }
 
 
@@ -56,6 +59,8 @@ class Variant(BayesOpt):
         return super()._ask()
 
     def _fit(self):
+        if self._surrogate is None and self.variant.get("cold"):
+            self._hyper = None
         if self._surrogate is not None or not {"clip", "clip_quantile"} & set(self.variant):
             return super()._fit()
         y = self.y
