@@ -117,7 +117,8 @@ class GPPosterior:
         self.kernel = kernel
         self._xs = x / ls
         self._inv_ls = 1.0 / ls
-        k = self._k(self._xs[:, None, :] - self._xs[None, :, :])
+        diff = self._xs[:, None, :] - self._xs[None, :, :]
+        k = self._kernel(np.sum(diff * diff, axis=-1))[0]
         k[np.diag_indices_from(k)] += noise
         chol = _cholesky_with_jitter(k)
         linv = solve_triangular(chol, np.eye(len(k)), lower=True)
@@ -125,15 +126,18 @@ class GPPosterior:
         self._alpha = self._linv_t @ (linv @ (targets - self.constant))
         self.train_x = x
 
-    def _k(self, diff: np.ndarray) -> np.ndarray:
-        return self._k_r2(np.sum(diff * diff, axis=-1))
+    def _kernel(self, r2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The kernel ``k`` of squared scaled distances ``r2``, and its slope ``s``.
 
-    def _k_r2(self, r2: np.ndarray) -> np.ndarray:
-        """The kernel as a function of the squared scaled distance."""
+        ``d k(x, u) / d u = s (x - u) / ls^2``; for Matern-5/2
+        ``s = (5/3)(1 + r) e^-r``, finite at ``r = 0``.
+        """
         if self.kernel == "se":
-            return np.exp(-0.5 * r2)
+            k = np.exp(-0.5 * r2)
+            return k, k
         r = np.sqrt(5.0 * r2)
-        return (1.0 + r + r * r / 3.0) * np.exp(-r)
+        e = np.exp(-r)
+        return (1.0 + r + r * r / 3.0) * e, (5.0 / 3.0) * (1.0 + r) * e
 
     def mean(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean at unit-cube points ``u`` (m, d) and its gradient (m, d), in return units.
@@ -142,25 +146,16 @@ class GPPosterior:
         gradient is analytic, so maximising it (the incumbent) is cheap.
         """
         diff = self._xs[None, :, :] - (u * self._inv_ls)[:, None, :]
-        r2 = np.sum(diff * diff, axis=-1)
-        if self.kernel == "se":
-            k = np.exp(-0.5 * r2)
-            dk = k
-        else:
-            r = np.sqrt(5.0 * r2)
-            e = np.exp(-r)
-            k = (1.0 + r + r * r / 3.0) * e
-            # d k / d u for Matern-5/2: (5/3)(1 + r) e^-r (x - u) / ls^2, finite at r = 0
-            dk = (5.0 / 3.0) * (1.0 + r) * e
+        k, slope = self._kernel(np.sum(diff * diff, axis=-1))
         mean = self.y_mean + self.y_std * (self.constant + k @ self._alpha)
-        grad = self.y_std * np.einsum("mn,mnd->md", dk * self._alpha, diff) * self._inv_ls
+        grad = self.y_std * np.einsum("mn,mnd->md", slope * self._alpha, diff) * self._inv_ls
         return mean, grad
 
     def __call__(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean and sd at unit-cube points ``u`` (m, d), in return units."""
         # DIRECT calls this a thousand times per step with one point: few numpy calls each
         diff = self._xs[None, :, :] - (u * self._inv_ls)[:, None, :]
-        ks = self._k_r2(np.einsum("mnd,mnd->mn", diff, diff))
+        ks = self._kernel(np.einsum("mnd,mnd->mn", diff, diff))[0]
         mean = self.constant + ks @ self._alpha
         v = ks @ self._linv_t
         var = np.maximum(1.0 - np.einsum("mn,mn->m", v, v), 0.0) * self.y_std**2
