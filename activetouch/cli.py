@@ -233,9 +233,7 @@ def _learn(args: argparse.Namespace) -> int:
             + f"{r.estimated_return:>10.3f}{r.estimated_se:>8.3f}{r.trials:>8}"
         )
     if optimum is not None:
-        within = sum(
-            optimum.value - r.estimated_return <= 0.05 * abs(optimum.value) for r in summary.runs
-        )
+        within = int(optimum.within(summary.returns()).sum())
         print(
             f"brute-force optimum {optimum.theta.round(3).tolist()} return {optimum.value:.3f}; "
             f"{within} of {len(summary.runs)} runs within 5%"

@@ -125,11 +125,8 @@ def trial_seconds(directory: Path) -> float:
 
 def within(summary, optimum) -> dict[str, int]:
     """How many runs' returns are within 5% and within 10% of the optimum's."""
-    shortfall = optimum.value - summary.returns()
-    return {
-        f"within_{int(100 * f)}": int(np.sum(shortfall <= f * abs(optimum.value)))
-        for f in (0.05, 0.1)
-    }
+    returns = summary.returns()
+    return {f"within_{int(100 * f)}": int(optimum.within(returns, f).sum()) for f in (0.05, 0.1)}
 
 
 def section_4_1(rep: Reproduction) -> None:

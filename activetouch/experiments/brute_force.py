@@ -35,6 +35,38 @@ class BruteForce:
     value: float
     value_se: float
 
+    def within(self, returns: ArrayLike, fraction: float = 0.05) -> np.ndarray:
+        """Whether each expected return is within ``fraction`` of the optimum's.
+
+        The criterion of section 4.1.5 as issue 5 states it: a return ``r``
+        is within 5% when ``value - r <= 0.05 |value|`` (returns are
+        negative Bayes risks, so "within" means at most 5% worse).
+
+        Parameters
+        ----------
+        returns : array_like, shape (n,)
+            Expected returns of learned policies (fresh episodes).
+        fraction : float
+            Allowed shortfall as a fraction of ``|value|``, > 0.
+
+        Returns
+        -------
+        ndarray of bool, shape (n,)
+
+        Examples
+        --------
+        >>> g = (np.zeros(1), np.zeros(1))
+        >>> bf = BruteForce(g, np.zeros((1, 1)), np.zeros((1, 1)), 1, np.zeros(2), -0.2, 0.0)
+        >>> bf.within([-0.205, -0.215, -0.1]).tolist()
+        [True, False, True]
+        """
+        if not (np.isfinite(fraction) and fraction > 0):
+            raise ValueError(f"fraction must be a positive number, got {fraction!r}")
+        r = np.asarray(returns, dtype=float)
+        if np.isnan(r).any():
+            raise ValueError("returns contain NaN")
+        return self.value - r <= fraction * abs(self.value)
+
     def to_dict(self) -> dict:
         """Plain-JSON form (for ``summary.json`` and plotting data)."""
         return {

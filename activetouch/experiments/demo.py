@@ -73,7 +73,7 @@ def run_demo(
     echo(f"Bayesian optimisation (UCB, 36 + 64 single-episode trials): {learning:.1f} s")
 
     ratio = run.estimated_return / optimum.value
-    within = optimum.value - run.estimated_return <= 0.05 * abs(optimum.value)
+    within = bool(optimum.within([run.estimated_return])[0])
     echo("")
     echo(f"{'':26}{'threshold':>10}{'focal (mm)':>12}{'return':>10}")
     echo(

@@ -26,8 +26,7 @@ def test_bo_ucb_with_100_trials_is_within_5_percent_in_8_of_10_runs(tmp_path):
         evaluate=20_000,
         progress=False,
     )
-    shortfall = optimum.value - summary.returns()
-    within = int(np.sum(shortfall <= 0.05 * abs(optimum.value)))
+    within = int(optimum.within(summary.returns()).sum())
     assert within >= 8, (
         f"{within} of 10 runs within 5% of the optimum {optimum.value:.3f}; "
         f"returns {np.round(summary.returns(), 3).tolist()}"

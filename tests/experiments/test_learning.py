@@ -88,6 +88,21 @@ def test_brute_force_optimum_is_reevaluated(spec):
     assert d["theta"] == [0.35, -20.0] and len(d["mean"]) == 3
 
 
+def test_within_counts_shortfalls_relative_to_the_optimum():
+    from activetouch.experiments.brute_force import BruteForce
+
+    grid = (np.zeros(1), np.zeros(1))
+    bf = BruteForce(grid, np.zeros((1, 1)), np.zeros((1, 1)), 1, np.zeros(2), -0.2132, 0.0)
+    # 5% of 0.2132 is 0.01066: -0.2238 is inside, -0.2239 outside; better returns count too
+    r = [-0.2132, -0.2238, -0.2239, -0.1, -0.4]
+    assert bf.within(r).tolist() == [True, True, False, True, False]
+    assert bf.within(r, 0.1).tolist() == [True, True, True, True, False]
+    with pytest.raises(ValueError, match="fraction"):
+        bf.within(r, 0.0)
+    with pytest.raises(ValueError, match="NaN"):
+        bf.within([np.nan])
+
+
 def test_response_surface_overlays_the_trials(tmp_path):
     from activetouch.search import Bounds
     from activetouch.search.bayesopt import BayesOpt
