@@ -2,6 +2,7 @@
 
     python benchmarks/bayesopt.py                       # EI on Branin-Hoo, 3 repeats
     python benchmarks/bayesopt.py --acquisitions ei pi ucb gp-ucb --function paraboloid
+    python benchmarks/bayesopt.py --kernels se nn --optimisers direct
 
 Each run is ``optimise(f, BayesOpt(...), trials=100)``: 36 stratified initial
 trials, then 64 trials that each refit the GP (``fit_gpytorch_mll``) and
@@ -27,6 +28,7 @@ def main() -> None:
     parser.add_argument("--function", default="branin", help="a 2-D benchmark")
     parser.add_argument("--acquisitions", nargs="+", default=["ei"])
     parser.add_argument("--optimisers", nargs="+", default=["direct", "botorch"])
+    parser.add_argument("--kernels", nargs="+", default=["se"], help="se, matern52, nn")
     parser.add_argument("--repeats", type=int, default=3, help="runs per setting (seeds 0..)")
     parser.add_argument("--n-init", type=int, default=36)
     parser.add_argument("--trials", type=int, default=100)
@@ -39,6 +41,7 @@ def main() -> None:
         f"{args.function}, {args.n_init} + {args.trials - args.n_init} trials\n"
     )
     columns = [
+        "kernel",
         "acquisition",
         "maximiser",
         "wall s (median)",
@@ -50,29 +53,30 @@ def main() -> None:
     ]
     print("| " + " | ".join(columns) + " |")
     print("|---" * len(columns) + "|")
-    for acquisition in args.acquisitions:
-        for optimiser in args.optimisers:
-            walls, cpus, asks, tells, errors = [], [], [], [], []
-            for seed in range(args.repeats):
-                bo = BayesOpt(
-                    f.bounds,
-                    acquisition=acquisition,
-                    optimiser=optimiser,
-                    n_init=args.n_init,
-                    rng=seed,
-                )
-                start, cpu = time.perf_counter(), time.process_time()
-                result = optimise(f, bo, trials=args.trials, seed=seed)
-                walls.append(time.perf_counter() - start)
-                cpus.append(time.process_time() - cpu)
-                asks.append(result.timing[:, 0].sum())
-                tells.append(result.timing[:, 2].sum())
-                errors.append(f.residual_error(result.recommendation))
-            cells = [acquisition, optimiser]
-            cells += [f"{v:.1f}" for v in (np.median(walls), np.min(walls), np.median(cpus))]
-            cells += [f"{np.median(asks):.1f}", f"{np.median(tells):.1f}"]
-            cells.append(f"{np.median(errors):.4f}")
-            print("| " + " | ".join(cells) + " |", flush=True)
+    settings = [(k, a, o) for k in args.kernels for a in args.acquisitions for o in args.optimisers]
+    for kernel, acquisition, optimiser in settings:
+        walls, cpus, asks, tells, errors = [], [], [], [], []
+        for seed in range(args.repeats):
+            bo = BayesOpt(
+                f.bounds,
+                acquisition=acquisition,
+                optimiser=optimiser,
+                kernel=kernel,
+                n_init=args.n_init,
+                rng=seed,
+            )
+            start, cpu = time.perf_counter(), time.process_time()
+            result = optimise(f, bo, trials=args.trials, seed=seed)
+            walls.append(time.perf_counter() - start)
+            cpus.append(time.process_time() - cpu)
+            asks.append(result.timing[:, 0].sum())
+            tells.append(result.timing[:, 2].sum())
+            errors.append(f.residual_error(result.recommendation))
+        cells = [kernel, acquisition, optimiser]
+        cells += [f"{v:.1f}" for v in (np.median(walls), np.min(walls), np.median(cpus))]
+        cells += [f"{np.median(asks):.1f}", f"{np.median(tells):.1f}"]
+        cells.append(f"{np.median(errors):.4f}")
+        print("| " + " | ".join(cells) + " |", flush=True)
 
 
 if __name__ == "__main__":

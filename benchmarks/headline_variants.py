@@ -12,9 +12,11 @@ around the optimum. The variants probe the two explanations of section 4.1
 of docs/results.md: the allocation of trials (exploiting the current
 recommendation) and the dynamic range of the returns (the model sees
 returns clipped from below, at a level that leaves the expected return of
-every region that is better than -1.1 unchanged), and one about the fit
+every region that is better than -1.1 unchanged), and two about the fit
 (every marginal-likelihood fit starts from the priors instead of the
-previous trial's hyperparameters, which can keep it in one mode).
+previous trial's hyperparameters, which can keep it in one mode; the
+dissertation's other covariance, the non-stationary neural-network kernel,
+whose sigmoids suit a plateau next to a step).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ VARIANTS = {
     "model sees max(return, -1.5)": {"clip": -1.5},
     "model sees returns clipped at their 20% quantile": {"clip_quantile": 0.2},
     "every fit from the priors (no warm start)": {"cold": True},
+    "the neural-network covariance (kernel='nn')": {"kernel": "nn"},
 }
 
 
@@ -79,7 +82,8 @@ def one_run(variant: dict, seed: int) -> tuple[float, np.ndarray, float, float]:
 
     torch.set_num_threads(1)
     task = TaskSpec("curvature", {"c": 0.1}).task
-    bo = Variant(Bounds(*task.param_bounds), variant, n_init=36, rng=seed)
+    kernel = variant.get("kernel", "se")
+    bo = Variant(Bounds(*task.param_bounds), variant, n_init=36, kernel=kernel, rng=seed)
     rng = np.random.default_rng(1000 + seed)
     for _ in range(100):
         x = bo.ask()
@@ -90,16 +94,21 @@ def one_run(variant: dict, seed: int) -> tuple[float, np.ndarray, float, float]:
     ridge = float(
         np.mean((bo.X[:, 0] > 0.28) & (bo.X[:, 0] < 0.48) & (bo.X[:, 1] > -28) & (bo.X[:, 1] < -14))
     )
-    return value, np.array(bo._hyper[:2]), plateau, ridge
+    # the input lengthscales: the last two before the noise (the nn kernel's bias comes first)
+    return value, np.array(bo._hyper[-3:-1]), plateau, ridge
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=10)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--only", help="run the variants whose name contains this text")
     args = parser.parse_args()
+    chosen = {k: v for k, v in VARIANTS.items() if args.only is None or args.only in k}
+    if not chosen:
+        parser.error(f"no variant's name contains {args.only!r}")
     with ProcessPoolExecutor(args.workers) as pool:
-        for name, variant in VARIANTS.items():
+        for name, variant in chosen.items():
             res = list(pool.map(one_run, [variant] * args.runs, range(args.runs)))
             values = np.array([r[0] for r in res])
             ls = np.array([r[1] for r in res])

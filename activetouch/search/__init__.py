@@ -9,12 +9,14 @@ Nothing here knows about touch: an objective is any ``f(theta, rng) -> float``
   gradients, Table 3.3), :class:`XNES`, :class:`SNES` (Table 3.4),
   :class:`CrossEntropy` (Table 3.5), :class:`XGES2`, :class:`SGES2` (Table 3.6)
   and :class:`CMAES` (pycma).
-- :class:`BayesOpt`: Bayesian optimisation on BoTorch (Table 3.7).
+- :class:`BayesOpt`: Bayesian optimisation on BoTorch (Table 3.7), with an
+  SE, Matern-5/2 or neural-network covariance (:class:`NeuralNetworkKernel`).
 - :func:`optimise`: the learning loop, parallel and resumable from a :class:`TrialLog`.
 - :func:`benchmark`: the test functions of appendix A.1; :class:`Noisy` adds noise.
 - :func:`make_optimiser`: optimisers by name (:data:`OPTIMISERS`).
 
-``BayesOpt`` (torch) and ``CMAES`` (pycma) are imported on first use.
+``BayesOpt``, ``NeuralNetworkKernel`` (torch) and ``CMAES`` (pycma) are
+imported on first use.
 """
 
 from typing import Any
@@ -35,7 +37,11 @@ from activetouch.search.trial_log import TrialLog, TrialLogError, TrialLogWarnin
 from activetouch.search.xges2 import XGES2
 from activetouch.search.xnes import XNES
 
-_LAZY = {"BayesOpt": "activetouch.search.bayesopt", "CMAES": "activetouch.search.cmaes"}
+_LAZY = {
+    "BayesOpt": "activetouch.search.bayesopt",
+    "CMAES": "activetouch.search.cmaes",
+    "NeuralNetworkKernel": "activetouch.search.neural_network_kernel",
+}
 
 __all__ = [
     "BENCHMARKS",
@@ -50,6 +56,7 @@ __all__ = [
     "Benchmark",
     "Bounds",
     "CrossEntropy",
+    "NeuralNetworkKernel",
     "Noisy",
     "Objective",
     "Optimiser",

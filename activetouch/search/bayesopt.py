@@ -23,6 +23,7 @@ from botorch.models.transforms.outcome import Standardize
 from botorch.models.utils.gpytorch_modules import get_covar_module_with_dim_scaled_prior
 from botorch.optim import optimize_acqf
 from gpytorch.constraints import GreaterThan
+from gpytorch.kernels import Kernel
 from gpytorch.likelihoods import GaussianLikelihood
 from gpytorch.means import ConstantMean, ZeroMean
 from gpytorch.mlls import ExactMarginalLogLikelihood
@@ -32,6 +33,7 @@ from scipy.optimize import direct, minimize
 from scipy.special import erfcx, log_ndtr, ndtr
 
 from activetouch.search.bounds import Bounds
+from activetouch.search.neural_network_kernel import NeuralNetworkKernel, neural_network_features
 from activetouch.search.optimiser import Optimiser, RNGLike, check_int, check_positive
 
 ACQUISITIONS = ("ucb", "ei", "pi", "gp-ucb")
@@ -92,8 +94,9 @@ class GPPosterior:
     """The fitted GP's posterior in closed form (NumPy), for cheap pointwise evaluation.
 
     Built from a fitted BoTorch ``SingleTaskGP`` (unit-cube inputs,
-    ``Standardize`` outcome transform, RBF or Matern-5/2 kernel without an
-    output scale, zero or constant mean), it reproduces the model's latent
+    ``Standardize`` outcome transform, RBF, Matern-5/2 or
+    :class:`~activetouch.search.neural_network_kernel.NeuralNetworkKernel`
+    without an output scale, zero or constant mean), it reproduces the model's latent
     posterior mean and standard deviation in the original units of the
     returns, so DIRECT can evaluate the acquisition thousands of times per
     step without the overhead of a torch call each time.
@@ -115,10 +118,16 @@ class GPPosterior:
             self.y_mean = float(tf.means.reshape(-1)[0])
             self.y_std = float(tf.stdvs.reshape(-1)[0])
         self.kernel = kernel
-        self._xs = x / ls
-        self._inv_ls = 1.0 / ls
-        diff = self._xs[:, None, :] - self._xs[None, :, :]
-        k = self._kernel(np.sum(diff * diff, axis=-1))[0]
+        if kernel == "nn":
+            self._ls = ls
+            self._a = neural_network_features(x, ls)
+            self._n = 1.0 + np.sum(self._a * self._a, axis=1)
+            k = np.arcsin(self._a @ self._a.T / np.sqrt(np.outer(self._n, self._n)))
+        else:
+            self._xs = x / ls
+            self._inv_ls = 1.0 / ls
+            diff = self._xs[:, None, :] - self._xs[None, :, :]
+            k = self._kernel(np.sum(diff * diff, axis=-1))[0]
         k[np.diag_indices_from(k)] += noise
         chol = _cholesky_with_jitter(k)
         linv = solve_triangular(chol, np.eye(len(k)), lower=True)
@@ -139,26 +148,50 @@ class GPPosterior:
         e = np.exp(-r)
         return (1.0 + r + r * r / 3.0) * e, (5.0 / 3.0) * (1.0 + r) * e
 
+    def _cross(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray | float]:
+        """The kernel between points ``u`` (m, d) and the training inputs (m, n), and k(u, u)."""
+        if self.kernel == "nn":
+            a = neural_network_features(u, self._ls)
+            n_u = 1.0 + np.einsum("md,md->m", a, a)
+            cross = np.arcsin(a @ self._a.T / np.sqrt(np.outer(n_u, self._n)))
+            return cross, np.arcsin(1.0 - 1.0 / n_u)
+        diff = self._xs[None, :, :] - (u * self._inv_ls)[:, None, :]
+        return self._kernel(np.einsum("mnd,mnd->mn", diff, diff))[0], 1.0
+
     def mean(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean at unit-cube points ``u`` (m, d) and its gradient (m, d), in return units.
 
         The mean alone costs O(n) per point (the sd costs O(n^2)), and its
         gradient is analytic, so maximising it (the incumbent) is cheap.
         """
+        if self.kernel == "nn":
+            return self._nn_mean(u)
         diff = self._xs[None, :, :] - (u * self._inv_ls)[:, None, :]
         k, slope = self._kernel(np.sum(diff * diff, axis=-1))
         mean = self.y_mean + self.y_std * (self.constant + k @ self._alpha)
         grad = self.y_std * np.einsum("mn,mnd->md", slope * self._alpha, diff) * self._inv_ls
         return mean, grad
 
+    def _nn_mean(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # k = asin(z), z = s / q, s = a(u).a_i, q = sqrt(n(u) n_i), n(u) = 1 + |a(u)|^2;
+        # dz/du_j = (2 / ell_j) (a_ij - z a(u)_j sqrt(n_i / n(u))) / sqrt(n(u) n_i)
+        a = neural_network_features(u, self._ls)
+        n_u = 1.0 + np.einsum("md,md->m", a, a)
+        s = a @ self._a.T
+        q = np.sqrt(np.outer(n_u, self._n))
+        z = s / q
+        mean = self.y_mean + self.y_std * (self.constant + np.arcsin(z) @ self._alpha)
+        w = self._alpha / (q * np.sqrt(1.0 - z * z))
+        inner = w @ self._a[:, 1:] - (np.sum(w * s, axis=1) / n_u)[:, None] * a[:, 1:]
+        return mean, self.y_std * inner * (2.0 / self._ls[1:])
+
     def __call__(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean and sd at unit-cube points ``u`` (m, d), in return units."""
         # DIRECT calls this a thousand times per step with one point: few numpy calls each
-        diff = self._xs[None, :, :] - (u * self._inv_ls)[:, None, :]
-        ks = self._kernel(np.einsum("mnd,mnd->mn", diff, diff))[0]
+        ks, prior = self._cross(u)
         mean = self.constant + ks @ self._alpha
         v = ks @ self._linv_t
-        var = np.maximum(1.0 - np.einsum("mn,mn->m", v, v), 0.0) * self.y_std**2
+        var = np.maximum(prior - np.einsum("mn,mn->m", v, v), 0.0) * self.y_std**2
         return self.y_mean + self.y_std * mean, np.sqrt(np.maximum(var, _MIN_VAR))
 
 
@@ -172,11 +205,12 @@ def _hyperparameters(model: SingleTaskGP) -> list[float]:
     return values
 
 
-def _set_hyperparameters(model: SingleTaskGP, values: list[float], dim: int, start: bool) -> None:
+def _set_hyperparameters(model: SingleTaskGP, values: list[float], start: bool) -> None:
     """Set a previous fit's hyperparameters: exactly, or (``start``) as a fit's starting point.
 
     A starting point keeps the noise off its lower bound, where L-BFGS-B can stall.
     """
+    dim = model.covar_module.lengthscale.numel()
     with torch.no_grad():
         model.covar_module.lengthscale = torch.tensor(values[:dim], dtype=torch.float64)
         noise = values[dim]
@@ -290,10 +324,13 @@ class BayesOpt(Optimiser):
         Initial design: stratified (grid or Latin hypercube) or plain uniform.
     optimiser : {"direct", "botorch"}
         How the acquisition (and the posterior mean) is maximised.
-    kernel : {"se", "matern52"}
+    kernel : {"se", "matern52", "nn"}
         Squared-exponential (RBF) or Matern-5/2 ARD kernel, with BoTorch's
-        dimension-scaled lengthscale prior; the signal variance is 1 in
-        standardised units.
+        dimension-scaled lengthscale prior, or the dissertation's other
+        choice, the neural-network covariance
+        (:class:`~activetouch.search.neural_network_kernel.NeuralNetworkKernel`,
+        ``d + 1`` lengthscales with a LogNormal(-1, 1.5) prior). The signal
+        variance is 1 in standardised units.
     mean : {"zero", "constant"}
         GP prior mean: zero (the dissertation's choice; the mean of the returns
         after standardisation) or a learned constant.
@@ -358,7 +395,7 @@ class BayesOpt(Optimiser):
         _choose(acquisition, ACQUISITIONS, "acquisition")
         _choose(init, ("stratified", "uniform"), "init")
         _choose(optimiser, ("direct", "botorch"), "optimiser")
-        _choose(kernel, ("se", "matern52"), "kernel")
+        _choose(kernel, ("se", "matern52", "nn"), "kernel")
         _choose(mean, ("zero", "constant"), "mean")
         xi = float(xi)
         if not (np.isfinite(xi) and xi >= 0):
@@ -480,9 +517,7 @@ class BayesOpt(Optimiser):
             model = SingleTaskGP(
                 train_x,
                 train_y,
-                covar_module=get_covar_module_with_dim_scaled_prior(
-                    self.dim, use_rbf_kernel=self.kernel == "se"
-                ),
+                covar_module=self._covariance(),
                 mean_module=ZeroMean() if self.mean == "zero" else ConstantMean(),
                 likelihood=GaussianLikelihood(
                     noise_prior=LogNormalPrior(loc=-4.0, scale=1.0),
@@ -494,7 +529,7 @@ class BayesOpt(Optimiser):
             )
             refit = self._hyper is None or self._hyper_n != self.n_observations
             if self._hyper is not None:
-                _set_hyperparameters(model, self._hyper, self.dim, start=refit)
+                _set_hyperparameters(model, self._hyper, start=refit)
             if refit:
                 mll = ExactMarginalLogLikelihood(model.likelihood, model)
                 with warnings.catch_warnings():
@@ -506,6 +541,11 @@ class BayesOpt(Optimiser):
         self._hyper_n = self.n_observations
         self._surrogate = _Surrogate(model, self.kernel)
         return self._surrogate
+
+    def _covariance(self) -> Kernel:
+        if self.kernel == "nn":
+            return NeuralNetworkKernel(self.dim, lengthscale_prior=LogNormalPrior(-1.0, 1.5))
+        return get_covar_module_with_dim_scaled_prior(self.dim, use_rbf_kernel=self.kernel == "se")
 
     def _incumbent(self, s: _Surrogate) -> tuple[np.ndarray, float]:
         """Argmax of the posterior mean over the domain (unit cube), and its value.

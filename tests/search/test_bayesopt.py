@@ -68,7 +68,7 @@ def test_log_ei_matches_botorch_over_a_wide_range():
     np.testing.assert_allclose(log_expected_improvement(z), expected, rtol=1e-10)
 
 
-@pytest.mark.parametrize("kernel", ["se", "matern52"])
+@pytest.mark.parametrize("kernel", ["se", "matern52", "nn"])
 @pytest.mark.parametrize("mean", ["zero", "constant"])
 def test_closed_form_posterior_matches_botorch(kernel, mean):
     bo = fitted(kernel=kernel, mean=mean)
@@ -80,7 +80,7 @@ def test_closed_form_posterior_matches_botorch(kernel, mean):
     np.testing.assert_allclose(sd, ref_sd, rtol=1e-6, atol=1e-9)
 
 
-@pytest.mark.parametrize("kernel", ["se", "matern52"])
+@pytest.mark.parametrize("kernel", ["se", "matern52", "nn"])
 @pytest.mark.parametrize("mean", ["zero", "constant"])
 def test_posterior_mean_gradient_matches_botorch_autograd(kernel, mean):
     bo = fitted(kernel=kernel, mean=mean)

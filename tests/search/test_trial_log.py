@@ -172,12 +172,13 @@ def test_a_foreign_file_is_refused(tmp_path):
         optimise(NoisyBowl(), XNES(BOX, rng=0), trials=2, log=log)
 
 
-def test_bayesopt_resumes_exactly(tmp_path):
+@pytest.mark.parametrize("kernel", ["se", "nn"])
+def test_bayesopt_resumes_exactly(tmp_path, kernel):
     f = benchmark("branin")
     log = tmp_path / "bo.jsonl"
 
     def bo():
-        return BayesOpt(f.bounds, n_init=4, maxfun=200, rng=3)
+        return BayesOpt(f.bounds, n_init=4, maxfun=200, kernel=kernel, rng=3)
 
     full = optimise(f, bo(), trials=9)
     with pytest.raises(RuntimeError):
