@@ -1,8 +1,9 @@
 """Variants of BO-UCB on the headline problem (curvature, c = 0.1, 36 + 64 single-sample trials).
 
-Run by hand, from the project root (about 40 s per variant on 2 processes):
+Run by hand, from the project root (30 s to 2 min per variant on 2 processes):
 
     .venv/bin/python benchmarks/headline_variants.py
+    .venv/bin/python benchmarks/headline_variants.py --only qLogNEI
 
 Each variant runs 10 seeds and scores each recommendation with 5,000 fresh
 episodes; it prints how many land within 5% and 10% of the brute-force
@@ -16,7 +17,9 @@ every region that is better than -1.1 unchanged), and two about the fit
 (every marginal-likelihood fit starts from the priors instead of the
 previous trial's hyperparameters, which can keep it in one mode; the
 dissertation's other covariance, the non-stationary neural-network kernel,
-whose sigmoids suit a plateau next to a step).
+whose sigmoids suit a plateau next to a step), and one about the
+acquisition (BoTorch's noisy expected improvement, one of the criteria for
+noisy objectives of Picheny et al. 2013).
 """
 
 from __future__ import annotations
@@ -40,11 +43,12 @@ VARIANTS = {
     "model sees returns clipped at their 20% quantile": {"clip_quantile": 0.2},
     "every fit from the priors (no warm start)": {"cold": True},
     "the neural-network covariance (kernel='nn')": {"kernel": "nn"},
+    "noisy expected improvement (BoTorch qLogNEI)": {"qnei": True},
 }
 
 
 class Variant(BayesOpt):
-    """BO-UCB whose trial allocation or training data is changed by one option."""
+    """BO-UCB with one option changed: trial allocation, training data, model or acquisition."""
 
     def __init__(self, bounds: Bounds, variant: dict, **options) -> None:
         super().__init__(bounds, acquisition="ucb", **options)
@@ -60,6 +64,16 @@ class Variant(BayesOpt):
         if exploit:
             return self.bounds.from_unit(self._incumbent(self._fit())[0])[None, :]
         return super()._ask()
+
+    def _maximise_acquisition(self, s) -> np.ndarray:
+        if not self.variant.get("qnei"):
+            return super()._maximise_acquisition(s)
+        # Picheny et al. (2013), whom the dissertation cites for noisy BO: an improvement
+        # criterion that integrates over the noisy incumbent instead of plugging it in
+        from botorch.acquisition import qLogNoisyExpectedImprovement
+
+        baseline = s.model.train_inputs[0]
+        return self._optimize_acqf(qLogNoisyExpectedImprovement(s.model, X_baseline=baseline))
 
     def _fit(self):
         if self._surrogate is None and self.variant.get("cold"):
