@@ -51,6 +51,10 @@ def without_wall_time(path: Path) -> dict:
         (["surface", "curvature", "--grid", "20by40"], "a grid is TxF"),
         (["learn", "contour", "--optimiser", "xnes", "--weights", "1,2"], "--weights must be"),
         (["learn", "curvature", "--optimiser", "xnes", "--option", "popsize"], "KEY=VALUE"),
+        (
+            ["learn", "curvature", "--optimiser", "bayes-ucb", "--option", "kernel=rbf"],
+            "kernel must be one of 'se', 'matern52', 'nn'; got 'rbf'",
+        ),
     ],
 )
 def test_bad_arguments_give_one_line_and_no_traceback(args, message):
@@ -140,6 +144,15 @@ def test_sigkill_then_resume_ends_with_the_uninterrupted_summary(tmp_path):
     assert without_wall_time(killed) == without_wall_time(tmp_path / "whole")
     trials = [json.loads(line)["trial"] for line in log.read_text().splitlines()[1:]]
     assert trials == list(range(20))  # nothing lost, nothing repeated
+
+
+def test_optimiser_options_reach_the_optimiser(tmp_path):
+    args = ["learn", "curvature", "--optimiser", "bayes-ucb", "--trials", "10", "--init", "8"]
+    args += ["--runs", "1", "--evaluate", "500", "--option", "kernel=nn", "--option", "kappa=1.5"]
+    assert main([*args, "--out", str(tmp_path), "--no-progress"]) == 0
+    header = json.loads((tmp_path / "run-00.jsonl").read_text().splitlines()[0])
+    options = header["optimiser"]["options"]
+    assert options["kernel"] == "nn" and options["kappa"] == 1.5
 
 
 def test_surface_command(tmp_path):
