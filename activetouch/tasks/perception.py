@@ -132,6 +132,12 @@ class FocalPerceptionTask:
     world : World, optional
         Where episodes run instead of the replay of ``data.test``; its
         observations are tap features. Episodes then take the generic loop.
+    replay : {"nearest", "cell"}
+        Which recorded test tap answers a tap at a position: the one at the
+        nearest recorded position (the default, used for docs/results.md),
+        or one drawn from all the class's recordings in that position's
+        filter cell (``spacing`` wide), so that repeated taps at one place
+        see different recordings (:class:`~activetouch.tasks.replay.ReplayWorld`).
     """
 
     what_period: float | None = None
@@ -158,8 +164,12 @@ class FocalPerceptionTask:
         cache: str | os.PathLike | None = None,
         workers: int = 1,
         world: World | None = None,
+        replay: str = "nearest",
     ) -> None:
         self.c = check_cost(c)
+        if replay not in ("nearest", "cell"):
+            raise ValueError(f"replay must be 'nearest' or 'cell', got {replay!r}")
+        self.replay = replay
         lo, hi = (
             np.array([threshold_bounds[0], focal_bounds[0]], float),
             np.array([threshold_bounds[1], focal_bounds[1]], float),
@@ -226,7 +236,12 @@ class FocalPerceptionTask:
             return
         test = data.test
         self.world = ReplayWorld(
-            test.label(where), test.label(what), self.features(test), where, what
+            test.label(where),
+            test.label(what),
+            self.features(test),
+            where,
+            what,
+            cell=self.spacing if replay == "cell" else None,
         )
         self.table = self.likelihood.log_likelihood_table(self.world.features)
         self.observation_model = TabulatedLikelihood(self.likelihood, self.table)
@@ -241,6 +256,7 @@ class FocalPerceptionTask:
             f"max_steps={self.max_steps}, bounds={lo.tolist()}..{hi.tolist()}, "
             f"likelihood={type(self.likelihood).__name__}(scale={self.likelihood.scale:.6g}), "
             f"data={self.data_digest()}"
+            + ("" if self.replay == "nearest" else f", replay={self.replay!r}")
             + ("" if isinstance(self.world, ReplayWorld) else f", world={self.world!r}")
             + ")"
         )

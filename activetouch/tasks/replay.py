@@ -65,7 +65,7 @@ class TabulatedLikelihood(ObservationModel):
 
 
 class ReplayWorld(World):
-    """Returns the recorded test tap nearest to the sensor's true state.
+    """Returns a recorded test tap for the sensor's true state.
 
     The hidden state is a class of the "what" variable (object or angle)
     and a continuous "where" position (mm). A reset draws the class
@@ -73,6 +73,15 @@ class ReplayWorld(World):
     shifts the position (clipped to the recorded range: the sensor cannot
     leave the data) and the next tap is a recording at the nearest recorded
     position, drawn at random when there are several.
+
+    With ``cell``, the tap is drawn instead from all the recordings of the
+    class in the cell of the "where" axis that holds that nearest position,
+    cells of width ``cell`` from the first recorded position: the reading
+    of a discretised state, as the dissertation's Monte Carlo simulator
+    samples them (section 4.3.2). The difference matters to an episode that
+    taps one place again and again: with the nearest recording it sees the
+    same tap each time, with a cell of several recordings it sees
+    different ones.
 
     Parameters
     ----------
@@ -84,6 +93,9 @@ class ReplayWorld(World):
         The observation each tap yields (what the estimator sees).
     where_name, what_name : str
         Names of the two variables in moves and true states.
+    cell : float, optional
+        Width of the "where" cells to draw recordings from (same units as
+        ``where``, > 0); ``None``: the nearest recorded position only.
 
     Examples
     --------
@@ -102,6 +114,7 @@ class ReplayWorld(World):
         features: ArrayLike,
         where_name: str = "position",
         what_name: str = "object",
+        cell: float | None = None,
     ) -> None:
         where = np.asarray(where, dtype=float)
         what = np.asarray(what, dtype=float)
@@ -117,10 +130,25 @@ class ReplayWorld(World):
         if np.any(counts == 0):
             raise ValueError("every (what, where) pair needs at least one recorded tap")
         self.repeats = counts
-        order = np.lexsort((where_idx, what_idx))
-        starts = np.zeros(counts.size + 1, dtype=np.intp)
-        starts[1:] = np.cumsum(counts.ravel())
-        self._order, self._starts = order, starts
+        if cell is None:
+            group_of = np.arange(self.positions.size)
+        else:
+            cell = float(cell)
+            if not (np.isfinite(cell) and cell > 0):
+                raise ValueError(f"cell must be a positive width, got {cell}")
+            group_of = np.floor((self.positions - self.positions[0]) / cell + 1e-9).astype(np.intp)
+            group_of = np.unique(group_of, return_inverse=True)[1]
+        self.cell = cell
+        # recordings grouped by (class, group): a position, or a cell of positions
+        self._group_of = group_of
+        self._n_groups = int(group_of.max()) + 1
+        group_idx = group_of[where_idx]
+        sizes = np.zeros((self.classes.size, self._n_groups), dtype=np.intp)
+        np.add.at(sizes, (what_idx, group_idx), 1)
+        order = np.lexsort((where_idx, group_idx, what_idx))
+        starts = np.zeros(sizes.size + 1, dtype=np.intp)
+        starts[1:] = np.cumsum(sizes.ravel())
+        self._order, self._starts, self._sizes = order, starts, sizes.ravel()
         self._rng: np.random.Generator | None = None
         self._x = 0.0
         self._k = 0
@@ -135,15 +163,15 @@ class ReplayWorld(World):
         x : array_like, shape (m,)
             Positions, mm (clipped to the recorded range).
         u : array_like, shape (m,)
-            Uniform draws in [0, 1) that pick among repeated recordings of
-            the same state (ignored where there is one).
+            Uniform draws in [0, 1) that pick among the recordings of the
+            same state (or cell), in order of position (ignored where there
+            is one).
         """
         k = np.asarray(classes, dtype=np.intp)
-        j = self.nearest(x)
-        cell = k * self.positions.size + j
-        count = self.repeats.ravel()[cell]
+        group = k * self._n_groups + self._group_of[self.nearest(x)]
+        count = self._sizes[group]
         pick = np.minimum((np.asarray(u, dtype=float) * count).astype(np.intp), count - 1)
-        return self._order[self._starts[cell] + pick]
+        return self._order[self._starts[group] + pick]
 
     def nearest(self, x: ArrayLike) -> np.ndarray:
         """Index of the recorded position nearest to each ``x``."""

@@ -59,3 +59,19 @@ def test_replay_world_validation():
         ReplayWorld([0.0, 1.0], [0.0, 1.0], np.zeros((2, 1)))
     with pytest.raises(RuntimeError, match="reset"):
         world().act(Move({"position": 1.0}))
+
+
+def test_cell_draws_from_every_recording_of_the_cell():
+    where = np.tile(np.arange(8) * 0.1, 2)  # 0.0 .. 0.7 mm, two classes
+    what = np.repeat([0.0, 1.0], 8)
+    features = np.arange(16.0)[:, None]
+    w = ReplayWorld(where, what, features, cell=0.4)
+    u = np.array([0.0, 0.3, 0.6, 0.9])
+    np.testing.assert_array_equal(w.lookup([0] * 4, [0.12] * 4, u), [0, 1, 2, 3])
+    np.testing.assert_array_equal(w.lookup([1] * 4, [0.52] * 4, u), [12, 13, 14, 15])
+    # without a cell: the nearest position, whatever the draw
+    nearest = ReplayWorld(where, what, features)
+    np.testing.assert_array_equal(nearest.lookup([1] * 4, [0.52] * 4, u), [13] * 4)
+    for bad in (0.0, -1.0, np.nan):
+        with pytest.raises(ValueError, match="cell must be a positive width"):
+            ReplayWorld(where, what, features, cell=bad)
