@@ -121,8 +121,9 @@ class GPPosterior:
         if kernel == "nn":
             self._ls = ls
             self._a = neural_network_features(x, ls)
-            self._n = 1.0 + np.sum(self._a * self._a, axis=1)
-            k = np.arcsin(self._a @ self._a.T / np.sqrt(np.outer(self._n, self._n)))
+            self._n = 1.0 + np.einsum("nd,nd->n", self._a, self._a)
+            _, _, dot, q = self._nn_terms(x)
+            k = np.arcsin(dot / q)
         else:
             self._xs = x / ls
             self._inv_ls = 1.0 / ls
@@ -151,10 +152,8 @@ class GPPosterior:
     def _cross(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray | float]:
         """The kernel between points ``u`` (m, d) and the training inputs (m, n), and k(u, u)."""
         if self.kernel == "nn":
-            a = neural_network_features(u, self._ls)
-            n_u = 1.0 + np.einsum("md,md->m", a, a)
-            cross = np.arcsin(a @ self._a.T / np.sqrt(np.outer(n_u, self._n)))
-            return cross, np.arcsin(1.0 - 1.0 / n_u)
+            _, n_u, dot, q = self._nn_terms(u)
+            return np.arcsin(dot / q), np.arcsin(1.0 - 1.0 / n_u)
         diff = self._xs[None, :, :] - (u * self._inv_ls)[:, None, :]
         return self._kernel(np.einsum("mnd,mnd->mn", diff, diff))[0], 1.0
 
@@ -172,13 +171,21 @@ class GPPosterior:
         grad = self.y_std * np.einsum("mn,mnd->md", slope * self._alpha, diff) * self._inv_ls
         return mean, grad
 
+    def _nn_terms(self, u: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The terms of the NN kernel between points ``u`` (m, d) and the training inputs.
+
+        Features ``a(u)`` (m, d + 1), ``n(u) = 1 + |a(u)|^2`` (m,), and the
+        (m, n) dot products ``s = a(u) . a_i`` and norms ``q = sqrt(n(u) n_i)``:
+        ``k = asin(s / q)``.
+        """
+        a = neural_network_features(u, self._ls)
+        n_u = 1.0 + np.einsum("md,md->m", a, a)
+        return a, n_u, a @ self._a.T, np.sqrt(np.outer(n_u, self._n))
+
     def _nn_mean(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         # k = asin(z), z = s / q, s = a(u).a_i, q = sqrt(n(u) n_i), n(u) = 1 + |a(u)|^2;
         # dz/du_j = (2 / ell_j) (a_ij - z a(u)_j sqrt(n_i / n(u))) / sqrt(n(u) n_i)
-        a = neural_network_features(u, self._ls)
-        n_u = 1.0 + np.einsum("md,md->m", a, a)
-        s = a @ self._a.T
-        q = np.sqrt(np.outer(n_u, self._n))
+        a, n_u, s, q = self._nn_terms(u)
         z = s / q
         mean = self.y_mean + self.y_std * (self.constant + np.arcsin(z) @ self._alpha)
         w = self._alpha / (q * np.sqrt(1.0 - z * z))
