@@ -136,7 +136,7 @@ class FocalPerceptionTask:
         Which recorded test tap answers a tap at a position: the one at the
         nearest recorded position (the default, used for docs/results.md),
         or one drawn from all the class's recordings in that position's
-        filter cell (``spacing`` wide), so that repeated taps at one place
+        filter cell (:meth:`state_index`), so that repeated taps at one place
         see different recordings (:class:`~activetouch.tasks.replay.ReplayWorld`).
     """
 
@@ -241,7 +241,7 @@ class FocalPerceptionTask:
             self.features(test),
             where,
             what,
-            cell=self.spacing if replay == "cell" else None,
+            groups=self.state_index(test) // len(self.what_axis) if replay == "cell" else None,
         )
         self.table = self.likelihood.log_likelihood_table(self.world.features)
         self.observation_model = TabulatedLikelihood(self.likelihood, self.table)

@@ -74,14 +74,13 @@ class ReplayWorld(World):
     leave the data) and the next tap is a recording at the nearest recorded
     position, drawn at random when there are several.
 
-    With ``cell``, the tap is drawn instead from all the recordings of the
-    class in the cell of the "where" axis that holds that nearest position,
-    cells of width ``cell`` from the first recorded position: the reading
-    of a discretised state, as the dissertation's Monte Carlo simulator
-    samples them (section 4.3.2). The difference matters to an episode that
-    taps one place again and again: with the nearest recording it sees the
-    same tap each time, with a cell of several recordings it sees
-    different ones.
+    With ``groups``, the tap is drawn instead from all the recordings of
+    the class in the group of the nearest position, e.g. the estimator's
+    "where" cell: the reading of a discretised state, as the dissertation's
+    Monte Carlo simulator samples them (section 4.3.2). The difference
+    matters to an episode that taps one place again and again: with the
+    nearest recording it sees the same tap each time, with a group of
+    several recordings it sees different ones.
 
     Parameters
     ----------
@@ -93,9 +92,10 @@ class ReplayWorld(World):
         The observation each tap yields (what the estimator sees).
     where_name, what_name : str
         Names of the two variables in moves and true states.
-    cell : float, optional
-        Width of the "where" cells to draw recordings from (same units as
-        ``where``, > 0); ``None``: the nearest recorded position only.
+    groups : array_like of int, shape (n,), optional
+        A label per recorded tap (the same for all taps at one position)
+        that groups positions to draw recordings from; ``None``: the
+        nearest recorded position only.
 
     Examples
     --------
@@ -114,7 +114,7 @@ class ReplayWorld(World):
         features: ArrayLike,
         where_name: str = "position",
         what_name: str = "object",
-        cell: float | None = None,
+        groups: ArrayLike | None = None,
     ) -> None:
         where = np.asarray(where, dtype=float)
         what = np.asarray(what, dtype=float)
@@ -130,16 +130,18 @@ class ReplayWorld(World):
         if np.any(counts == 0):
             raise ValueError("every (what, where) pair needs at least one recorded tap")
         self.repeats = counts
-        if cell is None:
+        if groups is None:
             group_of = np.arange(self.positions.size)
         else:
-            cell = float(cell)
-            if not (np.isfinite(cell) and cell > 0):
-                raise ValueError(f"cell must be a positive width, got {cell}")
-            group_of = np.floor((self.positions - self.positions[0]) / cell + 1e-9).astype(np.intp)
-            group_of = np.unique(group_of, return_inverse=True)[1]
-        self.cell = cell
-        # recordings grouped by (class, group): a position, or a cell of positions
+            labels = np.asarray(groups)
+            if labels.shape != (n,):
+                raise ValueError(f"groups needs one label per recorded tap, got {labels.shape}")
+            labels = np.unique(labels, return_inverse=True)[1].reshape(n)
+            group_of = np.zeros(self.positions.size, dtype=np.intp)
+            group_of[where_idx] = labels
+            if np.any(group_of[where_idx] != labels):
+                raise ValueError("groups must give every tap at one position the same label")
+        # recordings grouped by (class, group): a position, or a group of positions
         self._group_of = group_of
         self._n_groups = int(group_of.max()) + 1
         group_idx = group_of[where_idx]
@@ -164,7 +166,7 @@ class ReplayWorld(World):
             Positions, mm (clipped to the recorded range).
         u : array_like, shape (m,)
             Uniform draws in [0, 1) that pick among the recordings of the
-            same state (or cell), in order of position (ignored where there
+            same state (or group), in order of position (ignored where there
             is one).
         """
         k = np.asarray(classes, dtype=np.intp)

@@ -61,17 +61,21 @@ def test_replay_world_validation():
         world().act(Move({"position": 1.0}))
 
 
-def test_cell_draws_from_every_recording_of_the_cell():
+def test_groups_draw_from_every_recording_of_the_group():
     where = np.tile(np.arange(8) * 0.1, 2)  # 0.0 .. 0.7 mm, two classes
     what = np.repeat([0.0, 1.0], 8)
     features = np.arange(16.0)[:, None]
-    w = ReplayWorld(where, what, features, cell=0.4)
+    cells = np.tile(np.repeat([5, 6], 4), 2)  # 0.4 mm cells; any labels will do
+    w = ReplayWorld(where, what, features, groups=cells)
     u = np.array([0.0, 0.3, 0.6, 0.9])
     np.testing.assert_array_equal(w.lookup([0] * 4, [0.12] * 4, u), [0, 1, 2, 3])
     np.testing.assert_array_equal(w.lookup([1] * 4, [0.52] * 4, u), [12, 13, 14, 15])
     # without a cell: the nearest position, whatever the draw
     nearest = ReplayWorld(where, what, features)
     np.testing.assert_array_equal(nearest.lookup([1] * 4, [0.52] * 4, u), [13] * 4)
-    for bad in (0.0, -1.0, np.nan):
-        with pytest.raises(ValueError, match="cell must be a positive width"):
-            ReplayWorld(where, what, features, cell=bad)
+    with pytest.raises(ValueError, match="one label per recorded tap"):
+        ReplayWorld(where, what, features, groups=cells[:8])
+    split = cells.copy()
+    split[8] = 6  # position 0.0 in cell 5 for one class, 6 for the other
+    with pytest.raises(ValueError, match="every tap at one position the same label"):
+        ReplayWorld(where, what, features, groups=split)
