@@ -543,6 +543,10 @@ class BayesOpt(Optimiser):
                     # A failed fit is retried from the priors by BoTorch; its warning is noise.
                     warnings.simplefilter("ignore", OptimizationWarning)
                     fit_gpytorch_mll(mll, optimizer_kwargs={"options": {"ftol": self.mll_ftol}})
+                # The surrogate is the model of the hyperparameters the state records, as a
+                # resumed run rebuilds it: the nn kernel's softplus lengthscale does not
+                # round-trip exactly through its value (1 ulp), which would move the proposals.
+                _set_hyperparameters(model, _hyperparameters(model), start=False)
             model.eval()
         self._hyper = _hyperparameters(model)
         self._hyper_n = self.n_observations
