@@ -4,17 +4,25 @@ VENV ?= .venv
 PYTHON ?= python3
 TORCH_SPEC ?= torch==2.13.0
 STAMP := $(VENV)/.installed
-# numpy's OpenBLAS threads fight over a small machine's cores on the simulator's many small
-# matrix products (10x slower under load); one thread per process is faster here.
-export OPENBLAS_NUM_THREADS ?= 1
+# The library sets its own thread limits (activetouch/threads.py), whatever OPENBLAS_NUM_THREADS
+# says. constraints.txt pins every other package to the versions the bit-exact tests were
+# written against; `make constraints` refreshes it from this venv.
+CONSTRAINTS := constraints.txt
 
-.PHONY: demo test lint slow benchmarks clean
+.PHONY: demo test lint slow benchmarks clean constraints
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml $(CONSTRAINTS)
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet "$(TORCH_SPEC)"
-	$(VENV)/bin/pip install --quiet -e ".[dev]"
+	$(VENV)/bin/pip install --quiet -c $(CONSTRAINTS) -e ".[dev,cluster]"
 	touch $(STAMP)
+
+# after upgrading packages in the venv (e.g. pip install -U botorch), record their versions
+constraints:
+	echo "# pip constraints for make's install; regenerate with: make constraints" > $(CONSTRAINTS).new
+	$(VENV)/bin/pip freeze --exclude-editable \
+		| grep -v -i -E '^(torch|activetouch)[ =@]' >> $(CONSTRAINTS).new
+	mv $(CONSTRAINTS).new $(CONSTRAINTS)
 
 demo: $(STAMP)
 	$(VENV)/bin/activetouch demo

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from activetouch.threads import limited_threads
+
 TASK_NAMES = ("curvature", "orientation", "contour")
 RIG_OPTIONS = ("robot", "camera", "rig", "train", "time_scale")
 
@@ -78,8 +80,10 @@ def _executor(args: argparse.Namespace):
     if args.scheduler:
         try:
             from dask.distributed import Client
-        except ImportError as exc:  # pragma: no cover - dask is a dependency
-            raise CommandError(f"--scheduler needs dask.distributed: {exc}") from exc
+        except ImportError:  # an optional dependency, for this flag only
+            raise CommandError(
+                "--scheduler needs Dask, which is not installed: pip install 'activetouch[cluster]'"
+            ) from None
         try:
             client = Client(args.scheduler, timeout="10s")
         except OSError as exc:
@@ -653,6 +657,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@limited_threads(1)  # results do not depend on OPENBLAS_NUM_THREADS; fastest here
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``activetouch`` command; returns the exit status."""
     parser = build_parser()

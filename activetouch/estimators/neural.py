@@ -14,6 +14,7 @@ import torch
 from activetouch.beliefs import ContinuousVariable, DiscreteVariable, StateSpace
 from activetouch.estimators.base import States, check_observation
 from activetouch.estimators.gaussian_mean import GaussianMeanLikelihood
+from activetouch.threads import limited_threads
 
 FORMAT = "activetouch.NeuralGaussianLikelihood"
 VERSION = 1
@@ -244,17 +245,13 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
         in_mid, in_half = _min_max(x)
         out_mid, out_half = _min_max(y)
         xn, yn = (x - in_mid) / in_half, (y - out_mid) / out_half
-        threads = torch.get_num_threads()
-        torch.set_num_threads(1)  # small full-batch problems: faster, and bit-reproducible
-        try:
+        with limited_threads(1):  # small full-batch problems: faster, and bit-reproducible
             if self.validation_fraction > 0:
                 hidden, iterations = self._select(xn, yn, rng)
             else:
                 self.validation_losses = {}
                 hidden, iterations = self.hidden_sizes[0], self.max_iterations
             net, iterations, _ = self._train(xn, yn, hidden, self._seed(rng), iterations)
-        finally:
-            torch.set_num_threads(threads)
         self.hidden_size, self.iterations = hidden, iterations
         params = {k: v.detach().numpy().copy() for k, v in net.state_dict().items()}
         params.update(

@@ -15,6 +15,7 @@ import numpy as np
 from activetouch.experiments.brute_force import grid_returns
 from activetouch.experiments.task_spec import TaskSpec
 from activetouch.search import Bounds, SearchResult, make_optimiser, optimise
+from activetouch.threads import limited_threads, one_thread_in_workers
 
 SUMMARY_VERSION = 1
 
@@ -101,6 +102,7 @@ def _seed(seed: int, run: int, purpose: int) -> int:
     return int(np.random.SeedSequence([seed, run, purpose]).generate_state(1)[0])
 
 
+@limited_threads(1)  # reproducible whatever OPENBLAS_NUM_THREADS says, and fastest
 def learn(
     spec: TaskSpec,
     optimiser: str,
@@ -230,7 +232,7 @@ def _replay(spec, config, out: Path, run: int) -> SearchResult:
 
 def _run(spec: TaskSpec, config: dict[str, Any], out: Path, run: int, progress: bool = False):
     """One learning run (the unit of work of a parallel ``learn``)."""
-    _one_torch_thread_in_workers()
+    one_thread_in_workers()  # parallel runs are the parallelism
     start = time.perf_counter()
     result = _search(spec, config, out, run, progress)
     task = spec.task
@@ -248,15 +250,6 @@ def _run(spec: TaskSpec, config: dict[str, Any], out: Path, run: int, progress: 
         time.perf_counter() - start,
         f"run-{run:02d}.jsonl",
     )
-
-
-def _one_torch_thread_in_workers() -> None:
-    """Parallel runs are the parallelism: keep each worker's torch (BO) to one thread."""
-    import multiprocessing
-    import sys
-
-    if multiprocessing.parent_process() is not None and "torch" in sys.modules:
-        sys.modules["torch"].set_num_threads(1)
 
 
 def _check_config(path: Path, config: dict[str, Any]) -> None:

@@ -35,6 +35,7 @@ from scipy.special import erfcx, log_ndtr, ndtr
 from activetouch.search.bounds import Bounds
 from activetouch.search.neural_network_kernel import NeuralNetworkKernel, neural_network_features
 from activetouch.search.optimiser import Optimiser, RNGLike, check_int, check_positive
+from activetouch.threads import limited_threads
 
 ACQUISITIONS = ("ucb", "ei", "pi", "gp-ucb")
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
@@ -257,17 +258,11 @@ def _cholesky_with_jitter(k: np.ndarray) -> np.ndarray:
 
 @contextlib.contextmanager
 def _torch_context(threads: int | None, seed: int) -> Iterator[None]:
-    """Seeded torch randomness and a thread count, both restored afterwards."""
-    old = torch.get_num_threads()
+    """Seeded torch randomness and thread limits (torch and BLAS), all restored afterwards."""
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        if threads is not None and threads != old:
-            torch.set_num_threads(threads)
-        try:
+        with limited_threads(threads) if threads is not None else contextlib.nullcontext():
             yield
-        finally:
-            if threads is not None and threads != old:
-                torch.set_num_threads(old)
 
 
 class _Surrogate:
@@ -359,8 +354,11 @@ class BayesOpt(Optimiser):
         500-trial run's fits and moves no lengthscale by more than 0.3%
         (except along directions where the likelihood is flat).
     torch_threads : int or None
-        Torch threads while fitting and optimising (restored afterwards); 1 is
-        fastest for GPs of a few hundred points. ``None`` leaves torch's setting.
+        Torch and BLAS threads while fitting and optimising (restored
+        afterwards, see :func:`~activetouch.threads.limited_threads`); 1 is
+        fastest for GPs of a few hundred points, and makes the proposals
+        independent of the environment's thread settings. ``None`` leaves
+        the threads as they are.
     rng : Generator, int, SeedSequence or None
         Source of randomness (the design, and the seeds of torch's generator).
 

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing
 import os
-import sys
 import time
 from collections.abc import Sequence
 from concurrent.futures import Executor
@@ -18,6 +16,7 @@ import numpy as np
 
 from activetouch.search.optimiser import Optimiser, check_int
 from activetouch.search.trial_log import TrialLog
+from activetouch.threads import limited_threads, one_thread_in_workers
 
 
 class Objective(Protocol):
@@ -60,7 +59,7 @@ def evaluate(
     Uses ``objective.batch`` when the objective has one, else one call per
     episode. This is the unit of work sent to an executor's workers.
     """
-    _one_thread_in_workers()
+    one_thread_in_workers()
     thetas = np.array(thetas, dtype=float)
     rngs = [
         [episode_rng(seed, trial, first + i, s) for s in range(samples)] for i in range(len(thetas))
@@ -80,17 +79,6 @@ def evaluate(
         ],
         dtype=float,
     ).reshape(len(thetas), samples)
-
-
-def _one_thread_in_workers() -> None:
-    """In a worker process, keep torch to one thread: the workers are the parallelism."""
-    if multiprocessing.parent_process() is None:
-        return
-    torch = sys.modules.get("torch")
-    if torch is None:
-        os.environ.setdefault("OMP_NUM_THREADS", "1")
-    elif torch.get_num_threads() != 1:
-        torch.set_num_threads(1)
 
 
 @dataclass
@@ -143,6 +131,7 @@ class SearchResult:
         return self.thetas[i].copy(), float(self.mean_returns[i])
 
 
+@limited_threads(1)  # reproducible whatever OPENBLAS_NUM_THREADS says, and fastest
 def optimise(
     objective: Objective,
     optimiser: Optimiser,
