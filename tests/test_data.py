@@ -1,13 +1,10 @@
 import json
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from activetouch.data import FORMAT_VERSION, DatasetError, TapDataset
-
-SHARED = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "real-tactip"
 
 
 def small(n=3):
@@ -113,14 +110,13 @@ def test_not_a_dataset(tmp_path):
         TapDataset.load(tmp_path / "bad.npz")
 
 
-@pytest.mark.skipif(not SHARED.is_dir(), reason="shared real-tactip data not present")
-def test_real_mat_tap_imports():
-    ds = TapDataset.from_mat(SHARED / "abb_tactip_single_tap.mat")
+def test_real_mat_tap_imports(real_tactip):
+    ds = TapDataset.from_mat(real_tactip / "abb_tactip_single_tap.mat")
     assert ds.taps.shape == (1, 15, 126, 2)
     peak = np.linalg.norm(ds.displacements()[0], axis=2).max(axis=1)
     assert 10 < peak.max() < 14 and int(np.argmax(peak)) in (6, 7, 8)
     with pytest.raises(DatasetError, match="no variable 'nope'"):
-        TapDataset.from_mat(SHARED / "abb_tactip_single_tap.mat", variable="nope")
+        TapDataset.from_mat(real_tactip / "abb_tactip_single_tap.mat", variable="nope")
 
 
 def test_mat_errors(tmp_path):

@@ -13,19 +13,17 @@ FENCE = re.compile(r"^```python\n(.*?)^```", re.S | re.M)
 
 
 @pytest.mark.parametrize("path", TUTORIALS, ids=[p.name for p in TUTORIALS])
-def test_tutorial_runs(path, tmp_path, monkeypatch):
+def test_tutorial_runs(path, tmp_path, beside_shared, shared_data):
     matplotlib.use("Agg")
     blocks = FENCE.findall(path.read_text())
     assert blocks, f"{path.name} has no python code blocks"
     # run from a scratch folder that sees the shared data where the project root does
     work = tmp_path / "work"
-    work.mkdir()
-    shared = ROOT.parent / "shared"
-    if shared.is_dir():
-        (tmp_path / "shared").symlink_to(shared)
-    monkeypatch.chdir(work)
+    beside_shared(work)
     namespace = {"__name__": "__tutorial__"}
     for i, code in enumerate(blocks):
+        if "../shared/" in code and not (work / ".." / "shared").is_dir():
+            shared_data()  # skips the rest, naming where the shared data were looked for
         try:
             exec(compile(code, f"{path.name}[block {i + 1}]", "exec"), namespace)
         except Exception as exc:  # pragma: no cover - the message is the point

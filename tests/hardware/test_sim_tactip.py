@@ -1,5 +1,3 @@
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -14,7 +12,6 @@ from activetouch.hardware.sim import (
     render_frame,
 )
 
-REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "real-tactip"
 EDGE = Disk(54.0, centre=(-54.0, 0.0))  # its edge passes under the pole at x = 0
 
 
@@ -33,9 +30,8 @@ def test_geometry():
     np.testing.assert_allclose(press_profile(15)[[0, 7, 14]], [0, 1, 0], atol=1e-12)
 
 
-@pytest.mark.skipif(not REAL.is_dir(), reason="shared real-tactip data not present")
-def test_simulated_edge_tap_resembles_the_real_tap():
-    real = TapDataset.from_mat(REAL / "abb_tactip_single_tap.mat").taps[0]
+def test_simulated_edge_tap_resembles_the_real_tap(real_tactip):
+    real = TapDataset.from_mat(real_tactip / "abb_tactip_single_tap.mat").taps[0]
     sim = SimulatedTacTip(EDGE, rng=0).taps_at([[0, 0, 0, 0, 0, 0]], depth=5.0)[0]
     assert sim.shape[0] == real.shape[0] == 15
     p_sim, p_real = peak_per_frame(sim), peak_per_frame(real)
