@@ -43,7 +43,9 @@ class TapCapture:
     Attributes
     ----------
     times : ndarray, shape (m,)
-        When each frame arrived, seconds on :func:`time.monotonic`.
+        When each frame was taken (a source with a ``frame_time()`` method says,
+        as :class:`~activetouch.hardware.sim.SimulatedCamera` does) or else
+        arrived, seconds on :func:`time.monotonic`.
     pins : ndarray, shape (m, pins, 2)
         Tracked pin positions in every captured frame, pixels.
     found : ndarray of bool, shape (m, pins)
@@ -100,13 +102,16 @@ class _Recorder:
         self._thread = threading.Thread(target=self._run, name="tactip-capture", daemon=True)
 
     def _run(self) -> None:
+        # a source that knows when its frame was taken says so; otherwise: when it arrived
+        frame_time = getattr(self.source, "frame_time", None)
         while not self._stop.is_set():
             try:
                 ok, frame = self.source.read()
                 problem = None if ok and frame is not None else "the camera returned no frame"
             except Exception as exc:  # reported to the tap, which raises CameraError
                 problem = f"reading the camera raised {exc!r}"
-            stamp = time.monotonic()
+            taken = frame_time() if callable(frame_time) and problem is None else None
+            stamp = time.monotonic() if taken is None else float(taken)
             with self._cond:
                 if problem is not None:
                     self.error = problem
@@ -150,7 +155,9 @@ class TacTipCamera(TactileSensor):
     ``tacData`` (15 frames by default). :attr:`last_capture` holds the raw
     capture, lost pins included.
 
-    Frames are timestamped when they arrive; a camera's own latency (often a
+    Frames are timestamped when they arrive, or when they were taken if the
+    source has a ``frame_time()`` method returning that moment
+    (:func:`time.monotonic` seconds); a real camera's own latency (often a
     frame or two) is not corrected for.
 
     Parameters

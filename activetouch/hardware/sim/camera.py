@@ -67,6 +67,7 @@ class SimulatedCamera:
         self.render_options = render_options
         self.exposure = 0.0
         self._next = time.monotonic()
+        self._frame_time: float | None = None
         self._open = True
 
     def pins_at(self, pose: ArrayLike) -> np.ndarray:
@@ -82,10 +83,20 @@ class SimulatedCamera:
         if now < self._next:
             time.sleep(self._next - now)
         self._next = max(self._next, now) + 1.0 / self.fps
+        # the moment the frame shows: rendering it takes a while, longer on a loaded machine
+        self._frame_time = time.monotonic()
         pins = self.pins_at(self.pose())
         pins = pins + self.rng.normal(0.0, self.tactip.jitter_px, pins.shape)
         size = self.tactip.geometry.image_size
         return True, render_frame(pins, self.rng, image_size=size, **self.render_options)
+
+    def frame_time(self) -> float | None:
+        """When the last frame read was taken (:func:`time.monotonic`), None before the first.
+
+        :class:`~activetouch.hardware.TacTipCamera` stamps frames with it, so a
+        frame's time is when the tip was where it shows, however long rendering took.
+        """
+        return self._frame_time
 
     def isOpened(self) -> bool:
         """Whether :meth:`release` has not been called."""
