@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from activetouch.actions import Move
 from activetouch.beliefs import AgentState, GridBelief
@@ -15,7 +16,7 @@ States = Mapping[str, np.ndarray]
 """Continuous states: one ``(n,)`` array of values per state variable."""
 
 
-def check_observation(observation: Any, ndim: tuple[int, ...] | None = None) -> np.ndarray:
+def check_observation(observation: ArrayLike, ndim: tuple[int, ...] | None = None) -> np.ndarray:
     """Return ``observation`` as a float array, or raise ``ValueError`` if it is unusable.
 
     Parameters
@@ -49,7 +50,7 @@ class ObservationModel(ABC):
     """Number of discrete states, or ``None`` for a continuous model."""
 
     @abstractmethod
-    def log_likelihood(self, observation: Any, states: Any = None) -> np.ndarray:
+    def log_likelihood(self, observation: ArrayLike, states: Any = None) -> np.ndarray:
         """Log-likelihood of one observation under each state.
 
         Parameters
@@ -68,7 +69,7 @@ class ObservationModel(ABC):
             all states).
         """
 
-    def log_likelihood_table(self, observations: Any) -> np.ndarray:
+    def log_likelihood_table(self, observations: ArrayLike) -> np.ndarray:
         """Log-likelihood of many observations under every discrete state.
 
         Parameters
@@ -142,7 +143,7 @@ class StateEstimator(ABC):
         """Motion-model step: account for a move just made."""
 
     @abstractmethod
-    def update(self, observation: Any) -> None:
+    def update(self, observation: ArrayLike) -> None:
         """Observation-model step: absorb one sensor reading."""
 
     @property
@@ -156,7 +157,7 @@ class StateEstimator(ABC):
 
 
 def check_training_set(
-    taps: Any, state_index: Any, n_states: int | None = None
+    taps: ArrayLike, state_index: ArrayLike, n_states: int | None = None
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Validate a training set for a discrete observation model.
 

@@ -32,6 +32,8 @@ class Bounds:
     """
 
     __slots__ = ("high", "low")
+    low: np.ndarray
+    high: np.ndarray
 
     def __init__(self, low: ArrayLike, high: ArrayLike) -> None:
         lo = np.atleast_1d(np.asarray(low, dtype=float)).copy()

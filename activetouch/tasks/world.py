@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Any
 
 import numpy as np
 
@@ -20,11 +19,11 @@ class World(ABC):
     """
 
     @abstractmethod
-    def reset(self, rng: np.random.Generator) -> Any:
+    def reset(self, rng: np.random.Generator) -> np.ndarray:
         """Draw a new true state, tap once, and return that observation."""
 
     @abstractmethod
-    def act(self, move: Move) -> Any:
+    def act(self, move: Move) -> np.ndarray:
         """Execute a relative move, tap, and return the observation."""
 
     @property
