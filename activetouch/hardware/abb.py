@@ -83,8 +83,10 @@ class JointLimits:
     def check(self, angles: ArrayLike) -> np.ndarray:
         """Return the angles as an array if every joint is within its bounds, else raise."""
         a = np.asarray(angles, dtype=float).reshape(-1)
-        if a.shape != (6,) or not np.all(np.isfinite(a)):
+        if a.shape != (6,):
             raise ValueError(f"joint angles are 6 finite numbers in degrees, got {a.tolist()}")
+        if not np.all(np.isfinite(a)):
+            raise UnsafeMoveError(f"joint angles must be finite, got {a.tolist()}")
         for i in range(6):
             if a[i] < self.low[i]:
                 raise UnsafeMoveError(
@@ -234,13 +236,19 @@ class AbbRobot(Robot):
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._sock = sock
         self._last_target = None
+        self._speed = self.default_speed
         self._request(Command.SET_WORK_OBJECT, *_IDENTITY, wait=self.move_timeout)
         self._request(Command.SET_TCP, *to_quaternion_pose(self._tcp, self.euler))
         self._request(Command.SET_SPEED, *self._speed)
         self._request(Command.SET_ZONE, 1, 0.0, 0.0, 0.0)
 
     def reconnect(self) -> None:
-        """Drop the connection (if any) and connect again, as after construction."""
+        """Drop the connection (if any) and connect again, as after construction.
+
+        The work object and the current TCP are set again, the speed goes back
+        to the default (the lower of 20 and the limits) and the zone to fine
+        stop points: a speed or zone set before is not carried over.
+        """
         self._disconnect(polite=self.connected)
         self.connect()
 
@@ -451,8 +459,12 @@ class AbbRobot(Robot):
         Checked before sending by
         :func:`~activetouch.hardware.circular_path.check_circular_move`: via
         and end poses as linear targets, the whole arc against the box
-        exactly, and against the keep-out cylinder to within 0.01 mm.
+        exactly, and against the keep-out cylinder to within 0.01 mm. The via
+        and end poses are checked against the box before the current pose is
+        read, so such a refusal sends nothing.
         """
+        self.limits.check_pose(via)
+        self.limits.check_pose(end)
         start = self._last_target if self._last_target is not None else self.pose
         via_p, end_p = check_circular_move(self.limits, start, via, end)
         self._request(

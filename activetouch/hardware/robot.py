@@ -19,7 +19,8 @@ class UnsafeMoveError(ValueError):
 def as_pose(pose: ArrayLike) -> np.ndarray:
     """Return ``pose`` as a float array ``(x, y, z, rx, ry, rz)`` (mm, degrees), or raise.
 
-    A 3-vector is taken as a position with zero rotation.
+    A 3-vector is taken as a position with zero rotation. A NaN or infinite
+    value raises :class:`UnsafeMoveError` (no such pose can be checked).
     """
     p = np.asarray(pose, dtype=float).reshape(-1)
     if p.size == 3:
@@ -27,7 +28,7 @@ def as_pose(pose: ArrayLike) -> np.ndarray:
     if p.size != 6:
         raise ValueError(f"a pose has 6 values (x, y, z mm, rx, ry, rz deg); got {p.size}")
     if not np.all(np.isfinite(p)):
-        raise ValueError(f"pose must be finite, got {p.tolist()}")
+        raise UnsafeMoveError(f"pose must be finite, got {p.tolist()}")
     return p
 
 
@@ -202,7 +203,12 @@ class Robot(ABC):
             raise TypeError("a Robot needs WorkspaceLimits; limits are not optional")
         self.limits = limits
         self._last_target: np.ndarray | None = None
-        self._speed = (min(20.0, limits.max_linear_speed), min(20.0, limits.max_angular_speed))
+        self._speed = self.default_speed
+
+    @property
+    def default_speed(self) -> tuple[float, float]:
+        """The speed a new connection starts at: the lower of 20 and the limits (mm/s, deg/s)."""
+        return (min(20.0, self.limits.max_linear_speed), min(20.0, self.limits.max_angular_speed))
 
     @property
     def pose(self) -> np.ndarray:
@@ -210,9 +216,15 @@ class Robot(ABC):
         return as_pose(self._read_pose())
 
     def move_linear(self, pose: ArrayLike) -> None:
-        """Move the tool in a straight line to ``pose`` (blocking), after the safety checks."""
+        """Move the tool in a straight line to ``pose`` (blocking), after the safety checks.
+
+        The target is checked against the box and angle bounds before the
+        current pose is read (for the keep-out path check), so a target
+        outside the limits is refused without a byte sent.
+        """
+        target = self.limits.check_pose(pose)
         start = self._last_target if self._last_target is not None else self.pose
-        target = self.limits.check_move(start, pose)
+        target = self.limits.check_move(start, target)
         self._move_linear(target)
         self._last_target = target
 

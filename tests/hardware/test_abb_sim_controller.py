@@ -391,3 +391,42 @@ def test_reconnecting_waits_for_a_move_the_dropped_connection_left_running(limit
         robot.reconnect()  # its first reply comes after the move, beyond `timeout`
         assert robot.pose == pytest.approx([0, 0, 40, 0, 0, 0], abs=1e-4)
         robot.close()
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_non_finite_joint_angles_are_unsafe_moves(controller, limits, bad):
+    with connect(controller, limits, joint_limits=JointLimits([-90] * 6, [90] * 6)) as robot:
+        sent = len(controller.history)
+        with pytest.raises(UnsafeMoveError, match="finite"):
+            robot.move_joints([0, bad, 0, 0, 0, 0])
+        assert len(controller.history) == sent
+    with pytest.raises(UnsafeMoveError, match="finite"):
+        JointLimits([-90] * 6, [90] * 6).check([0, 0, 0, 0, -bad, 0])
+
+
+def test_an_unsafe_target_on_a_fresh_connection_sends_nothing(controller, limits):
+    robot = connect(controller, limits)
+    sent = len(controller.history)
+    with pytest.raises(UnsafeMoveError, match="z = 150 mm is above"):
+        robot.move_linear([0, 0, 150, 0, 0, 0])
+    with pytest.raises(UnsafeMoveError, match="above"):
+        robot.move_circular([0, 0, 10, 0, 0, 0], [0, 0, 150, 0, 0, 0])
+    assert len(controller.history) == sent  # not even a GET_POSE
+    controller.inject(Fault.DROP)
+    with pytest.raises(RobotConnectionError):
+        robot.get_info()
+    # a broken link: the refusal is still the safety check's, not the link's
+    with pytest.raises(UnsafeMoveError, match="z = 150 mm is above"):
+        robot.move_linear([0, 0, 150, 0, 0, 0])
+    robot.close()
+
+
+def test_reconnect_restores_the_speed_and_zone_of_a_new_connection(controller, limits):
+    robot = connect(controller, limits)
+    robot.set_speed(40, 30)
+    robot.set_zone(2.0, 3.0, 0.5)
+    assert controller.speed == (40.0, 30.0) and controller.zone == (False, 2.0, 3.0, 0.5)
+    robot.reconnect()
+    assert controller.speed == (20.0, 20.0) and controller.zone == (True, 0, 0, 0)
+    assert (robot.linear_speed, robot.angular_speed) == (20.0, 20.0)
+    robot.close()

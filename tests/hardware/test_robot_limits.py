@@ -174,3 +174,34 @@ def test_check_pose_accepts_exactly_the_inside(pose):
     except UnsafeMoveError:
         accepted = False
     assert accepted == inside
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_poses_are_unsafe_moves(bad):
+    pose = [0, 0, 10, 0, 0, 0]
+    pose[2] = bad
+    with pytest.raises(UnsafeMoveError, match="finite"):
+        as_pose(pose)
+    robot = RecordingRobot(LIMITS)
+    with pytest.raises(UnsafeMoveError, match="finite"):
+        robot.move_linear(pose)
+    assert robot.sent == []
+
+
+class PoseCountingRobot(RecordingRobot):
+    """Counts the pose reads, which a real arm answers over the link."""
+
+    reads = 0
+
+    def _read_pose(self):
+        self.reads += 1
+        return super()._read_pose()
+
+
+def test_a_target_outside_the_box_is_refused_before_the_pose_is_read():
+    robot = PoseCountingRobot(LIMITS)
+    with pytest.raises(UnsafeMoveError, match="z = 90 mm is above"):
+        robot.move_linear([0, 0, 90, 0, 0, 0])
+    assert robot.reads == 0 and robot.sent == []
+    robot.move_linear([0, 0, 10, 0, 0, 0])  # the keep-out path check still needs a start
+    assert robot.reads == 1
