@@ -408,20 +408,34 @@ def tables_markdown(summary: dict[Case, dict[str, Any]]) -> str:
 
 
 def plot_curves(summary: dict[Case, dict[str, Any]], path: str | Path) -> None:
-    """Figures A.4 and A.5 in one: median residual error of the recommendation per trial."""
-    import matplotlib
+    """Write :func:`curves_figure` of ``summary`` as a PNG at ``path``."""
+    from activetouch.experiments import plot_style as style
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    style.save(curves_figure(summary), path)
 
+
+def curves_figure(summary: dict[Case, dict[str, Any]]):
+    """Figures A.4 and A.5 in one: median residual error of the recommendation per trial.
+
+    One column per benchmark (and noise level); the top row holds the
+    stochastic optimisers, the bottom row (drawn when the summary has a
+    Bayesian optimiser) the Bayesian ones with the population methods
+    dotted for reference.
+    """
+    from activetouch.experiments import plot_style as style
+
+    plt = style.pyplot()
     panels = [(fn, 0.0) for fn in FUNCTIONS] + [("paraboloid", sd) for sd in NOISE_LEVELS]
     panels = [p for p in panels if any((c.function, c.noise) == p for c in summary)]
-    fig, axes = plt.subplots(2, len(panels), figsize=(4.6 * len(panels), 8.5), squeeze=False)
+    bo_trials = max((s["trials"] for c, s in summary.items() if c.bayesian), default=0)
+    rows = [False, True] if bo_trials else [False]
+    fig, axes = plt.subplots(
+        len(rows), len(panels), figsize=(4.2 * len(panels), 4.0 * len(rows)), squeeze=False
+    )
     order = {name: k for k, name in enumerate(STOCHASTIC + BAYESIAN)}
     cases = sorted(summary, key=lambda c: order.get(c.optimiser, len(order)))
-    bo_trials = max((s["trials"] for c, s in summary.items() if c.bayesian), default=0)
     for col, (fn, sd) in enumerate(panels):
-        for row, bayes in enumerate((False, True)):
+        for row, bayes in enumerate(rows):
             ax = axes[row, col]
             for case in cases:
                 s = summary[case]
@@ -433,18 +447,18 @@ def plot_curves(summary: dict[Case, dict[str, Any]], path: str | Path) -> None:
                 t = np.array(s["curve_trials"])
                 if bayes and reference:
                     keep = t <= bo_trials
-                    style = {"ls": ":", "lw": 1.2}
+                    line = {"ls": ":", "lw": 1.2}
                 else:
                     keep = np.ones(t.size, bool)
-                    style = {"lw": 1.8}
+                    line = {"lw": 1.8}
                 # Exact hits (error 0) would vanish from a log axis.
                 med = np.maximum(np.array(s["curve_error_median"])[keep], 1e-9)
                 ax.plot(
                     t[keep],
                     med,
-                    label=case.optimiser,
+                    label=case.optimiser + (" (reference)" if bayes and reference else ""),
                     color=_COLOURS.get(case.optimiser, "k"),
-                    **style,
+                    **line,
                 )
                 ax.fill_between(
                     t[keep],
@@ -456,22 +470,23 @@ def plot_curves(summary: dict[Case, dict[str, Any]], path: str | Path) -> None:
                 )
             ax.set_xscale("log")
             ax.set_yscale("log")
+            ax.set_xlim(left=1)
             ax.set_ylim(1e-8, 20)
             ax.grid(True, which="major", alpha=0.3)
             title = fn if sd == 0 else f"{fn}, noise sd {sd:g}"
             ax.set_title(f"{title}: {'Bayesian' if bayes else 'stochastic'}", fontsize=10)
-            ax.set_xlabel("trial")
+            ax.set_xlabel("trial (log scale)")
             if col == 0:
-                ax.set_ylabel("residual error of the recommendation")
-            ax.legend(fontsize=7, loc="lower left")
+                ax.set_ylabel("distance of the recommendation\nto the nearest optimum")
+    for row in range(len(rows)):
+        style.legend_outside(axes[row, -1], sources=axes[row])
     fig.suptitle(
-        "Appendix A: median (IQR shaded) distance to the nearest optimum "
-        "(dotted: population methods, for reference)",
+        "Appendix A: median (IQR shaded) distance to the nearest optimum"
+        + ("\n(dotted: population methods, for reference)" if bo_trials else ""),
         fontsize=11,
     )
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
 
 
 def load_summary(path: str | Path) -> dict[Case, dict[str, Any]]:

@@ -7,6 +7,7 @@ from activetouch.cli import main
 from activetouch.search.study import (
     Budget,
     Case,
+    curves_figure,
     default_cases,
     load_summary,
     run_case,
@@ -109,3 +110,15 @@ def test_a_checkpointed_study_continues_without_repeating_runs(tmp_path):
     assert more[:2] == first and [r["run"] for r in more] == [0, 1, 2]
     again = run_study([Case("snes", "paraboloid")], 3, TINY, checkpoint=path)
     assert again == more
+
+
+def test_cli_benchmark_without_a_bayesian_optimiser_draws_the_stochastic_row(tmp_path):
+    # Issue 13: with no Bayesian case the empty Bayesian row failed on its log axes.
+    argv = ["benchmark", "--runs", "1", "--optimisers", "xnes", "--functions", "branin"]
+    assert main([*argv, "--noise", "--trials", "20", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "appendix_a.png").stat().st_size > 10_000
+    fig = curves_figure(load_summary(tmp_path / "appendix_a.json"))
+    (ax,) = fig.axes
+    assert ax.get_title() == "branin: stochastic"
+    assert ax.get_xlabel().startswith("trial") and "optimum" in ax.get_ylabel()
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["xnes"]
