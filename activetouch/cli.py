@@ -339,6 +339,7 @@ def _surface(args: argparse.Namespace) -> int:
         out / "surface.png",
         names=names,
         mark=bf.theta,
+        optimum_value=bf.value,
         title=f"{spec.name}: mean return over {args.samples} episodes",
     )
     if args.noise and args.task != "contour":

@@ -52,6 +52,7 @@ import numpy as np
 
 from activetouch.actions import Move
 from activetouch.estimators import HistogramFilter, ParticleFilter, StateEstimator
+from activetouch.experiments import plot_style as style
 from activetouch.policies import ActiveFocal
 from activetouch.tasks.agents import ParticleAgent
 from activetouch.tasks.datasets import CYLINDER_DIAMETERS
@@ -209,7 +210,7 @@ def scatter_particles(ax, x, y, fresh, first: bool, size: float = 14) -> None:
         facecolors="none",
         edgecolors="tab:blue",
         lw=0.6,
-        label=f"{'sampled' if first else 'resampled and moved'} ({kept.sum()})",
+        label="sampled particle" if first else "resampled and moved particle",
     )
     if fresh.any():
         ax.scatter(
@@ -219,7 +220,7 @@ def scatter_particles(ax, x, y, fresh, first: bool, size: float = 14) -> None:
             marker="x",
             color="tab:red",
             lw=0.8,
-            label=f"respawned ({fresh.sum()})",
+            label="respawned particle",
         )
 
 
@@ -247,41 +248,44 @@ def plot_particles(task, snapshots, truths, path: Path, figure: str) -> None:
             zoom.tick_params(labelsize=6)
             zoom.set_facecolor("#f4f4f4")
         title = "prior" if i == 0 else f"after tap {i}, resampling and the move"
-        ax.set_title(f"({'abcdef'[i]}) {title}", fontsize=10)
-        ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+        counts = f"{(~fresh).sum()} particles" + (f", {fresh.sum()} respawned" if i else "")
+        ax.set_title(f"({'abcdef'[i]}) {title}\n{counts}", fontsize=10)
         ax.grid(alpha=0.3)
     for ax in axes[1]:
         ax.set_xlabel("position (mm)")
     for ax in axes[:, 0]:
-        ax.set_ylabel("cylinder" if classes else "edge angle (deg)")
+        ax.set_ylabel("cylinder (rows jittered)" if classes else "edge angle (deg)")
         ax.set_yticks(range(1, 6) if classes else range(0, 361, 60))
     fig.suptitle(
         f"Particle distributions per step, as in figure {figure} (simulated TacTip; insets: "
         f"±0.3 mm and {'±0.5 of a row' if classes else '±4 degrees'} around the true state)"
     )
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    style.legend_below(fig)
+    style.save(fig, path)
 
 
-def plot_accuracy(task, name, results, path: Path) -> None:
-    taps = np.arange(1, TAPS + 1)
-    if task.what_period is None:
+def plot_accuracy(name: str, per_tap: dict[str, dict[str, list[float]]], path: Path) -> None:
+    """Accuracy and errors per tap of each ``"filter, world"`` in ``per_tap`` (summary.json)."""
+    first = next(iter(per_tap.values()))
+    taps = np.arange(1, len(next(iter(first.values()))) + 1)
+    if "angle_within_2deg" not in first:
         panels = [
-            ("class_accuracy", "cylinder accuracy", False),
-            ("position_within_0.1mm", "position within 0.1 mm", False),
+            ("class_accuracy", "cylinder right (fraction of episodes)", False),
+            ("position_within_0.1mm", "position within 0.1 mm\n(fraction of episodes)", False),
             ("position_median_mm", "median position error (mm)", True),
         ]
     else:
         panels = [
-            ("angle_within_2deg", "angle within 2 degrees", False),
+            ("angle_within_2deg", "angle within 2 deg\n(fraction of episodes)", False),
             ("angle_median_deg", "median angle error (deg)", True),
             ("position_median_mm", "median position error (mm)", True),
         ]
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
     styles = {"histogram": ("tab:orange", "s"), "particle": ("tab:blue", "o")}
     for ax, (key, label, log) in zip(axes, panels, strict=True):
-        for (world, filt), r in results.items():
+        for series, r in per_tap.items():
+            filt, world = series.split(", ")
             colour, marker = styles[filt]
             ax.plot(
                 taps,
@@ -290,10 +294,11 @@ def plot_accuracy(task, name, results, path: Path) -> None:
                 marker=marker,
                 ms=4,
                 ls="-" if world == "live" else "--",
-                label=f"{filt}, {world}",
+                label=f"{filt} filter, "
+                + ("simulated TacTip" if world == "live" else "replayed test taps"),
             )
         ax.set_xlabel("taps")
-        ax.set_title(label, fontsize=10)
+        ax.set_ylabel(label)
         ax.set_xticks(taps)
         ax.grid(alpha=0.3)
         if log:  # linear below 0.01: a filter on the replay grid can be exactly right
@@ -301,14 +306,21 @@ def plot_accuracy(task, name, results, path: Path) -> None:
             ax.set_ylim(bottom=0)
         else:
             ax.set_ylim(0, 1.02)
-    axes[0].legend(fontsize=8)
     fig.suptitle(
-        f"{name}: histogram vs particle filter, active focal policy; solid: simulated TacTip "
-        "at the true state, dashed: replayed test taps"
+        f"{name}: histogram vs particle filter, active focal policy "
+        "(symlog axes: linear below 0.01)"
     )
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    style.legend_below(fig, axes[0])
+    style.save(fig, path)
+
+
+def redraw(out: Path) -> None:
+    """Redraw the accuracy figures from ``summary.json`` (the particle figures need a rerun)."""
+    summary = json.loads((out / "summary.json").read_text())
+    for name in SETUPS:
+        plot_accuracy(name, summary[name]["per_tap"], out / f"accuracy_{name}.png")
+        print(f"redrew {out / f'accuracy_{name}.png'}")
 
 
 def markdown(rows: list[dict]) -> str:
@@ -382,7 +394,9 @@ def run_task(
         task, snapshots, truths, out / f"particles_{figure.replace('.', '').lower()}.png", figure
     )
     results, timings = compare_filters(task, agent, focal, live, episodes, seed)
-    plot_accuracy(task, name, results, out / f"accuracy_{name}.png")
+    plot_accuracy(
+        name, {f"{f}, {w}": r for (w, f), r in results.items()}, out / f"accuracy_{name}.png"
+    )
     settings = compare_settings(task, agent, focal, live, scored_tap, episodes, seed)
     md = [
         f"### Table {table[0]}.{table[1]} ({name}, simulated TacTip)",
@@ -415,7 +429,15 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--out", type=Path, default=Path("docs/figures/appendix_b"))
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--redraw",
+        action="store_true",
+        help="redraw the accuracy figures from --out's summary.json and stop",
+    )
     args = parser.parse_args()
+    if args.redraw:
+        redraw(args.out)
+        return
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     summary: dict = {

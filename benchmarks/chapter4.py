@@ -12,7 +12,8 @@ the command continues an interrupted reproduction where it stopped. The
 figures (PNG + JSON data) and ``results-<section>.json`` (every number
 ``docs/results.md`` quotes) go to ``--figures`` (default
 ``docs/figures/chapter4``). ``--quick`` shrinks every budget, to check the
-pipeline in a few minutes.
+pipeline in a few minutes. ``--redraw`` draws every figure in ``--figures``
+again from its stored JSON data (in the current style), without rerunning.
 """
 
 from __future__ import annotations
@@ -452,7 +453,7 @@ def render(path: Path) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--section", choices=("4.1", "4.2", "4.3"), required=True)
+    parser.add_argument("--section", choices=("4.1", "4.2", "4.3"))
     parser.add_argument(
         "--render",
         action="store_true",
@@ -462,12 +463,23 @@ def main() -> None:
     parser.add_argument("--out", default="runs/chapter4", help="trial logs (resumable)")
     parser.add_argument("--figures", default="docs/figures/chapter4", help="figures and numbers")
     parser.add_argument("--quick", action="store_true", help="tiny budgets, to test the pipeline")
+    parser.add_argument(
+        "--redraw",
+        action="store_true",
+        help="redraw every figure in --figures from its stored data and stop",
+    )
     args = parser.parse_args()
+    if args.section is None and not args.redraw:
+        parser.error("--section is required (unless --redraw)")
     if args.quick:
         args.out = str(Path(args.out) / "quick")
         args.figures = str(Path(args.figures) / "quick")
     if args.render:
         print(render(Path(args.figures) / f"results-{args.section}.json"))
+        return
+    if args.redraw:
+        for data in sorted(Path(args.figures).glob("4.*.json")):
+            print(plots.redraw(data))
         return
     rep = Reproduction(args)
     try:

@@ -96,6 +96,7 @@ def run_demo(
         optimum.mean,
         out / "surface.png",
         mark=optimum.theta,
+        optimum_value=optimum.value,
         points=results[0].thetas,
         title="curvature, c = 0.1: mean return and BO trials",
     )
