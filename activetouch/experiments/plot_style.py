@@ -165,9 +165,10 @@ class ColourScale:
         if self.clipped_below:
             notes.append(f"clipped below at {self.vmin:.3g}")
         if self.clipped_above:
-            what = f" ({self.above_note})" if self.above_note else ""
-            notes.append(f"clipped above at {self.vmax:.3g}{what}")
-        return quantity if not notes else f"{quantity}\n" + "; ".join(notes)
+            notes.append(f"clipped above at {self.vmax:.3g}")
+            if self.above_note:
+                notes.append(f"({self.above_note})")
+        return "\n".join([quantity, *notes])
 
 
 def top_of_range(

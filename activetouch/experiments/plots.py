@@ -62,7 +62,7 @@ def _draw_convergence(data: Data):
         len(names) + 1, 1, figsize=(7, 2.2 * (len(names) + 1)), sharex=True, squeeze=False
     )
     axes = axes[:, 0]
-    axes[0].plot(trial, returns, ".", color="0.6", ms=3, label="candidate")
+    axes[0].plot(trial, returns, ".", color="0.5", ms=3, label="candidate", zorder=3)
     means = np.array([returns[trial == t].mean() if np.any(trial == t) else np.nan for t in trials])
     # Over thousands of trials the trials' means are noise: a running mean shows the trend.
     window = max(1, len(trials) // 50)
@@ -80,7 +80,7 @@ def _draw_convergence(data: Data):
     style.legend_outside(axes[0])
     for i, name in enumerate(names):
         ax = axes[i + 1]
-        ax.plot(trial, thetas[:, i], ".", color="0.6", ms=3, label="candidate")
+        ax.plot(trial, thetas[:, i], ".", color="0.5", ms=3, label="candidate", zorder=3)
         ax.plot(trials, recs[:, i], "-", color="C3", lw=1.5, label="recommendation")
         ax.set_ylabel(style.axis_label(name))
         style.legend_outside(ax)
@@ -101,8 +101,9 @@ def run_boxes(
     """Recommended parameters and their returns across runs, one box per label (figures 4.6-4.9).
 
     ``summaries`` maps a label (e.g. the optimiser) to its runs. Every run is
-    a point over its label's box; the solid lines are the brute-force
-    optimum, the dashed one the return within 5% of it.
+    a point over its label's box (quartiles, whiskers to the range); the
+    solid lines are the brute-force optimum, the dashed one the return
+    within 5% of it.
     """
     labels = list(summaries)
     first = summaries[labels[0]]
@@ -136,7 +137,10 @@ def _draw_run_boxes(data: Data):
         ax = axes[0, j]
         cols = [np.asarray(c, dtype=float) for c in data["values"][name]]
         if any(c.size > 1 for c in cols):
-            ax.boxplot(cols, widths=0.5, showfliers=False, medianprops={"color": "C0"})
+            boxes = ax.boxplot(
+                cols, widths=0.5, whis=(0, 100), showfliers=False, medianprops={"color": "C0"}
+            )
+            boxes["medians"][0].set_label("median (box: quartiles, whiskers: range)")
         for k, c in enumerate(cols):
             x = k + 1 + rng.uniform(-0.12, 0.12, c.size)
             ax.plot(x, c, "o", ms=4, mfc="none", mec="k", mew=0.8, label="run")
@@ -295,7 +299,7 @@ def response_surface(
     options.setdefault("quantity", "GP posterior mean of the return")
     if observed.size:
         options.setdefault("ceiling", float(observed.max()))
-        options.setdefault("ceiling_note", "best observed; above it: extrapolation")
+        options.setdefault("ceiling_note", "best observed return; above: extrapolation")
     return surface(
         (a, b),
         np.asarray(mean).reshape(a.size, b.size),
