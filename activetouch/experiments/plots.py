@@ -34,9 +34,10 @@ def _write(path: str | os.PathLike, data: Data) -> Path:
 def convergence(result, param_names: list[str], path: str | os.PathLike, title: str = "") -> Path:
     """Returns and parameters against trial, like figure 4.5.
 
-    The top panel shows every candidate's return (grey) and each trial's mean;
-    the others show the candidates (grey) and the recommendation after each
-    trial (line) for every parameter.
+    The top panel shows every candidate's return (grey) and each trial's mean
+    (over more than 200 trials, the mean of the last 2%: single trials are
+    noise); the others show the candidates (grey) and the recommendation
+    after each trial (line) for every parameter. Trials are numbered from 0.
     """
     data = {
         "figure": "convergence",
@@ -65,7 +66,7 @@ def _draw_convergence(data: Data):
     axes[0].plot(trial, returns, ".", color="0.5", ms=3, label="candidate", zorder=3)
     means = np.array([returns[trial == t].mean() if np.any(trial == t) else np.nan for t in trials])
     # Over thousands of trials the trials' means are noise: a running mean shows the trend.
-    window = max(1, len(trials) // 50)
+    window = len(trials) // 50 if len(trials) > 200 else 1
     if window > 1:
         means = np.convolve(means, np.ones(window) / window, mode="valid")
     axes[0].plot(
