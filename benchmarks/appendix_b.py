@@ -308,7 +308,7 @@ def plot_accuracy(name: str, per_tap: dict[str, dict[str, list[float]]], path: P
             ax.set_ylim(0, 1.02)
     fig.suptitle(
         f"{name}: histogram vs particle filter, active focal policy "
-        "(symlog axes: linear below 0.01)"
+        "(error axes logarithmic, linear below 0.01)"
     )
     fig.tight_layout()
     style.legend_below(fig, axes[0])
