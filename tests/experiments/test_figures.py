@@ -6,6 +6,9 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 from matplotlib.collections import PathCollection, QuadMesh
 
 from activetouch.experiments import plots
@@ -82,16 +85,37 @@ def test_labels_carry_the_dissertation_names_and_units():
     assert axis_label("speed (mm/s)") == "speed (mm/s)"
 
 
-@pytest.mark.parametrize("seed", range(5))
-def test_top_of_range_resolves_the_top_tenth_of_any_surface(seed):
-    rng = np.random.default_rng(seed)
-    values = -rng.lognormal(0.0, 1.5, 300)  # a long tail of bad cells, as on figure 4.2
+@settings(max_examples=200, deadline=None)
+@given(
+    hnp.arrays(
+        float,
+        st.integers(2, 60),
+        elements=st.floats(-1e3, 1e3, allow_nan=False, allow_subnormal=False),
+    ),
+    st.floats(0.0, 1.0),
+)
+def test_top_of_range_resolves_the_top_tenth_of_any_surface(values, ceiling_quantile):
+    assume(np.ptp(values) > 1e-6)
     scale = top_of_range(values)
     assert colour_limits_resolve_top(values, scale.vmin, scale.vmax)
     assert scale.vmax == values.max() and scale.clipped_below == (scale.vmin > values.min())
-    capped = top_of_range(values, ceiling=np.quantile(values, 0.9))
-    assert capped.clipped_above and "clipped above" in capped.label("return")
+    ceiling = float(np.quantile(values, ceiling_quantile))
+    assume(ceiling - values.min() > 1e-6)
+    capped = top_of_range(values, ceiling=ceiling)
+    assert capped.vmax == ceiling and capped.clipped_above == (values.max() > ceiling)
     assert colour_limits_resolve_top(values, capped.vmin, capped.vmax)
+
+
+def test_top_of_range_clips_a_long_tail_and_says_so():
+    values = -np.random.default_rng(0).lognormal(0.0, 1.5, 300)  # bad cells, as on figure 4.2
+    scale = top_of_range(values, ceiling=np.quantile(values, 0.9), above_note="best observed")
+    assert scale.clipped_below and scale.clipped_above and scale.extend == "both"
+    assert scale.label("return").splitlines() == [
+        "return",
+        f"clipped below at {scale.vmin:.3g}",
+        f"clipped above at {scale.vmax:.3g}",
+        "(best observed)",
+    ]
 
 
 def test_curvature_like_surface_resolves_the_ridge_and_marks_the_optimum(tmp_path):
