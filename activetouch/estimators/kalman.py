@@ -18,6 +18,13 @@ if TYPE_CHECKING:
     from filterpy.kalman import UnscentedKalmanFilter
 
 
+def _scipy_cholesky() -> Any:
+    """The square root filterpy's sigma points use by default (``scipy.linalg.cholesky``)."""
+    from scipy.linalg import cholesky
+
+    return cholesky
+
+
 class KalmanFilter(StateEstimator):
     """A bank of unscented Kalman filters: one per discrete hypothesis, over the continuous state.
 
@@ -77,6 +84,15 @@ class KalmanFilter(StateEstimator):
         (points at ``± sqrt(3)`` standard deviations for ``d = 1``, so the
         nonlinear mean function is probed over the belief's width, not at
         one point).
+    reference : bool
+        ``False`` (default): every filter's update is filterpy's unscented
+        update computed in information form for the whole bank at once
+        (:meth:`_information_update`: a ``(2d + 1) x (2d + 1)`` solve per
+        filter instead of inverting the ``D x D`` innovation covariance,
+        ``D`` the observation's size, 254 for a TacTip tap). ``True`` runs
+        one filterpy ``UnscentedKalmanFilter`` per filter (:attr:`filters`),
+        the reference implementation the tests and ``benchmarks/kalman.py``
+        compare with: the same posterior to rounding, hundreds of times slower.
 
     Examples
     --------
@@ -103,6 +119,7 @@ class KalmanFilter(StateEstimator):
         prior_variance: Mapping[str, float] | None = None,
         segments: int | Mapping[str, int] = 1,
         sigma_points: Any = None,
+        reference: bool = False,
     ) -> None:
         if not isinstance(observation_model, GaussianMeanLikelihood):
             raise TypeError(
@@ -129,6 +146,7 @@ class KalmanFilter(StateEstimator):
 
             sigma_points = MerweScaledSigmaPoints(d, alpha=1.0, beta=2.0, kappa=max(3.0 - d, 0.0))
         self._points = sigma_points
+        self.reference = bool(reference)
         self._periodic = [j for j, v in enumerate(self._continuous) if v.periodic]
         self.reset()
 
@@ -235,7 +253,15 @@ class KalmanFilter(StateEstimator):
         probe = self.observation_model.mean_observation(self._states(self._x0[0], 0))
         self._dim_z = dim_z = probe.shape[1]
         noise = np.broadcast_to(self.observation_model.noise_variance, (dim_z,)).astype(float)
-        self.filters = [self._filter(k, dim_z, noise) for k in range(self._n)]
+        if not np.all(noise > 0):
+            raise ValueError("the observation model's noise variances must all be > 0")
+        self._noise = noise
+        segment = np.asarray(self._segment)
+        self._x = self._x0[segment].copy()
+        self._P = self._p0[segment].copy()
+        self.filters = (
+            [self._filter(k, dim_z, noise) for k in range(self._n)] if self.reference else []
+        )
         self._log_w = np.full(self._n, -np.log(self._n))
         self._steps = 0
 
@@ -250,10 +276,18 @@ class KalmanFilter(StateEstimator):
             )
         shift = np.array([mean.get(n, 0.0) for n in names])
         q = np.diag([variance.get(n, 0.0) for n in names])
-        for ukf in self.filters:
-            ukf.Q = q
-            ukf.predict(shift=shift)
-            self._wrap(ukf)
+        if self.reference:
+            for ukf in self.filters:
+                ukf.Q = q
+                ukf.predict(shift=shift)
+                self._wrap(ukf)
+            return
+        # The unscented transform of x -> x + shift is exact: the mean moves by the
+        # shift and the covariance is unchanged, before the process noise is added.
+        self._x = self._x + shift
+        for j in self._periodic:
+            self._x[:, j] = self._continuous[j].wrap(self._x[:, j])
+        self._P = self._P + q
 
     def update(self, observation: Any) -> None:
         """Update every filter with one observation and the hypotheses with their innovations.
@@ -264,17 +298,90 @@ class KalmanFilter(StateEstimator):
         z = check_observation(observation).reshape(-1)
         if z.size != self._dim_z:
             raise ValueError(f"observation has {z.size} values; the filter expects {self._dim_z}")
-        ll = np.empty(self._n)
-        for k, ukf in enumerate(self.filters):
-            # filterpy's update reuses the sigma points its predict propagated, which
-            # leave out the process noise Q (and are unset before any predict); points
-            # redrawn from the predicted (x, P) make the update exact for linear models.
-            ukf.sigmas_f = self._points.sigma_points(ukf.x, ukf.P)
-            ukf.update(z)
-            self._wrap(ukf)
-            ll[k] = ukf.log_likelihood
+        if self.reference:
+            ll = np.empty(self._n)
+            for k, ukf in enumerate(self.filters):
+                # filterpy's update reuses the sigma points its predict propagated, which
+                # leave out the process noise Q (and are unset before any predict); points
+                # redrawn from the predicted (x, P) make the update exact for linear models.
+                ukf.sigmas_f = self._points.sigma_points(ukf.x, ukf.P)
+                ukf.update(z)
+                self._wrap(ukf)
+                ll[k] = ukf.log_likelihood
+        else:
+            ll = self._information_update(z)
         self._log_w = normalise_log_weights(self._log_w + ll, "after this observation")
         self._steps += 1
+
+    def _sigma_points(self) -> np.ndarray:
+        """Every filter's sigma points from its ``(x, P)``, shape ``(n, 2d + 1, d)``."""
+        from filterpy.kalman import MerweScaledSigmaPoints
+
+        points = self._points
+        if type(points) is MerweScaledSigmaPoints and points.sqrt is _scipy_cholesky():
+            # filterpy's formula for all filters at once: x, then x + and x - each row
+            # of the upper Cholesky factor U of (d + lambda) P (the columns of U').
+            d = self._x.shape[1]
+            lam = points.alpha**2 * (d + points.kappa) - d
+            rows = np.swapaxes(np.linalg.cholesky((lam + d) * self._P), 1, 2)
+            x = self._x[:, None, :]
+            return np.concatenate([x, x + rows, x - rows], axis=1)
+        return np.stack([points.sigma_points(x, p) for x, p in zip(self._x, self._P, strict=True)])
+
+    def _information_update(self, z: np.ndarray) -> np.ndarray:
+        """Every filter's UKF update in information form; returns the innovation log-likelihoods.
+
+        The same posterior as filterpy's ``UnscentedKalmanFilter.update``
+        (``tests/estimators/test_kalman.py`` checks it to 1e-9), without the
+        ``D x D`` innovation covariance ``S = Y' C Y + R``: with the sigma
+        points' deviations ``X`` (``m x d``, ``m = 2d + 1``) and their
+        predicted observations' deviations ``Y`` (``m x D``) from the means,
+        ``C = diag(Wc)`` and ``A = C^-1 + Y R^-1 Y'`` (``m x m``), the
+        Woodbury identity gives
+
+        - ``x+ = x + X' A^-1 Y R^-1 (z - z^)``,
+        - ``P+ = P - X' C X + X' A^-1 X`` (``X' C X = P`` for the usual sigma
+          points, so this does not lose ``P+`` to cancellation as
+          ``P - K S K'`` does once a tap is informative),
+        - ``log N(z; z^, S)`` from ``log det S = log det R + log|det C| +
+          log|det A|`` and ``y' S^-1 y = y' R^-1 y - r' A^-1 r``, ``r = Y R^-1 y``.
+
+        So a tap costs ``O(n m^2 D)`` for ``n`` filters, not ``O(n D^3)``.
+        Sigma points of zero covariance weight drop out of ``S`` and are left out.
+        """
+        n, d = self._x.shape
+        sigmas = self._sigma_points()
+        m = sigmas.shape[1]
+        states = {
+            v.name: v.wrap(sigmas[:, :, j].reshape(-1)) for j, v in enumerate(self._continuous)
+        }
+        states.update({k: np.repeat(v, m) for k, v in self._hypotheses.items()})
+        h = np.asarray(self.observation_model.mean_observation(states), dtype=float)
+        h = h.reshape(n, m, self._dim_z)
+        wm, wc = self._points.Wm, self._points.Wc
+        z_hat = np.einsum("m,nmD->nD", wm, h)
+        keep = wc != 0
+        scale = 1.0 / np.sqrt(self._noise)
+        y = (h[:, keep] - z_hat[:, None, :]) * scale  # whitened: R^-1/2 Y'
+        dx = self._residual(sigmas[:, keep], self._x[:, None, :])
+        c = wc[keep]
+        innovation = (z - z_hat) * scale
+        a = np.einsum("nmD,npD->nmp", y, y)
+        a[:, np.arange(c.size), np.arange(c.size)] += 1.0 / c
+        r = np.einsum("nmD,nD->nm", y, innovation)
+        solved = np.linalg.solve(a, np.concatenate([r[:, :, None], dx], axis=2))
+        a_r, a_dx = solved[:, :, 0], solved[:, :, 1:]
+        self._x = self._x + np.einsum("nmd,nm->nd", dx, a_r)
+        for j in self._periodic:
+            self._x[:, j] = self._continuous[j].wrap(self._x[:, j])
+        spread = np.einsum("nmd,m,nme->nde", dx, c, dx)
+        self._P = self._P - spread + np.einsum("nmd,nme->nde", dx, a_dx)
+        _, log_det_a = np.linalg.slogdet(a)
+        log_det = np.sum(np.log(self._noise)) + np.sum(np.log(np.abs(c))) + log_det_a
+        mahalanobis = np.einsum("nD,nD->n", innovation, innovation) - np.einsum(
+            "nm,nm->n", r, a_r
+        )
+        return -0.5 * (self._dim_z * np.log(2 * np.pi) + log_det + mahalanobis)
 
     def _wrap(self, ukf: UnscentedKalmanFilter) -> None:
         for j in self._periodic:
@@ -286,8 +393,8 @@ class KalmanFilter(StateEstimator):
         return GaussianBelief(
             self.space,
             self._hypotheses,
-            np.stack([f.x for f in self.filters]),
-            np.stack([f.P for f in self.filters]),
+            np.stack([f.x for f in self.filters]) if self.reference else self._x.copy(),
+            np.stack([f.P for f in self.filters]) if self.reference else self._P.copy(),
             self._log_w,
         )
 

@@ -1,12 +1,19 @@
-"""Particle resampling with filterpy's resamplers, driven by a numpy Generator.
+"""Particle resampling: filterpy's resamplers, vectorised, driven by a numpy Generator.
 
-filterpy's resamplers (``filterpy.monte_carlo``) draw their uniform numbers
-from numpy's global random state (``numpy.random.random``). Seeding that
-global state would make results depend on everything else that touches it
-and would not be thread safe, so :func:`resample` calls a copy of the chosen
-function whose globals map ``random`` to the given Generator's ``random``
-method: the filterpy code runs unchanged, on our stream of numbers, with no
-shared state.
+The schemes are those of ``filterpy.monte_carlo`` and return the same
+indices from the same uniform numbers (a test checks this against filterpy
+itself), with two differences:
+
+- the uniform numbers come from the given ``numpy.random.Generator``, not
+  from numpy's global random state, which would make results depend on
+  everything else that touches it and is not thread safe;
+- filterpy's systematic and stratified resamplers walk the cumulative sum
+  in a Python loop (``2 n`` iterations, about 10 ms for 20,000 particles);
+  here that walk is one ``np.searchsorted``, which finds the same index for
+  every position: the first ``j`` with ``position < cumsum[j]``.
+
+:func:`filterpy_resample` runs filterpy's own code on the Generator's
+numbers, the reference the tests and ``benchmarks/particle.py`` compare with.
 """
 
 from __future__ import annotations
@@ -26,45 +33,8 @@ negative for any particle with a copy (rlabbe/filterpy#290, open).
 """
 
 
-def _rebound(function: Callable, rng: np.random.Generator) -> Callable:
-    return types.FunctionType(
-        function.__code__,
-        {**function.__globals__, "random": rng.random},
-        function.__name__,
-        function.__defaults__,
-        function.__closure__,
-    )
-
-
-def resample(
-    weights: ArrayLike, rng: np.random.Generator, method: str = "systematic"
-) -> np.ndarray:
-    """Indices of ``len(weights)`` particles drawn with probability proportional to ``weights``.
-
-    ``"systematic"`` is the low-variance resampler of Thrun et al. (2005),
-    the one appendix B uses: a single uniform offset, so every particle ``i``
-    is copied ``floor(n w_i)`` or ``ceil(n w_i)`` times.
-
-    Parameters
-    ----------
-    weights : array_like, shape (n,)
-        Non-negative weights, not all zero (normalised here).
-    rng : numpy.random.Generator
-        Source of the uniform numbers.
-    method : {"systematic", "stratified", "multinomial"}
-        The ``filterpy.monte_carlo`` resampler to use.
-
-    Returns
-    -------
-    ndarray of intp, shape (n,)
-        Indices into ``weights``, in increasing order for the systematic and
-        stratified schemes.
-
-    Examples
-    --------
-    >>> resample([0.1, 0.6, 0.3], np.random.default_rng(0)).tolist()
-    [1, 1, 2]
-    """
+def _checked(weights: ArrayLike, method: str) -> np.ndarray:
+    """Normalised weights whose cumulative sum ends above 1 (see below)."""
     if method not in METHODS:
         raise ValueError(f"unknown resampling method {method!r}; expected one of {METHODS}")
     w = np.array(weights, dtype=float)
@@ -76,16 +46,85 @@ def resample(
     if total <= 0:
         raise ValueError("weights are all zero; there is nothing to resample from")
     w /= total
-    # The systematic and stratified loops walk the cumulative sum until it
-    # exceeds each position in [0, 1); if round-off leaves the sum's last
-    # entry at or below the largest position the walk runs off the end
-    # (IndexError). Topping up the last positive weight until the sum exceeds
-    # 1 costs a bias of about one ulp of 1 on that one particle.
+    # The systematic and stratified schemes find, for each position in [0, 1), the
+    # first cumulative sum above it; if round-off leaves the sum's last entry at or
+    # below the largest position there is none (filterpy's loop raises IndexError).
+    # Topping up the last positive weight until the sum exceeds 1 costs a bias of
+    # about one ulp of 1 on that one particle.
     last = int(np.flatnonzero(w)[-1])
     end = np.cumsum(w)[-1]
     while end <= 1.0:
         w[last] += (1.0 - end) + np.finfo(float).eps
         end = np.cumsum(w)[-1]
+    return w
+
+
+def resample(
+    weights: ArrayLike, rng: np.random.Generator, method: str = "systematic"
+) -> np.ndarray:
+    """Indices of ``len(weights)`` particles drawn with probability proportional to ``weights``.
+
+    ``"systematic"`` is the low-variance resampler of Thrun et al. (2005),
+    the one appendix B uses: a single uniform offset, so every particle ``i``
+    is copied ``floor(n w_i)`` or ``ceil(n w_i)`` times. Costs ``O(n log n)``
+    in numpy, no Python loop over particles.
+
+    Parameters
+    ----------
+    weights : array_like, shape (n,)
+        Non-negative weights, not all zero (normalised here).
+    rng : numpy.random.Generator
+        Source of the uniform numbers (one for systematic, ``n`` otherwise).
+    method : {"systematic", "stratified", "multinomial"}
+        The ``filterpy.monte_carlo`` scheme.
+
+    Returns
+    -------
+    ndarray of intp, shape (n,)
+        Indices into ``weights``, in increasing order for the systematic and
+        stratified schemes; the same as filterpy's from the same numbers.
+
+    Examples
+    --------
+    >>> resample([0.1, 0.6, 0.3], np.random.default_rng(0)).tolist()
+    [1, 1, 2]
+    """
+    w = _checked(weights, method)
+    n = w.size
+    cumulative = np.cumsum(w)
+    if method == "multinomial":
+        cumulative[-1] = 1.0  # as filterpy: round-off cannot leave a draw above the sum
+        return np.searchsorted(cumulative, rng.random(n)).astype(np.intp)
+    # filterpy's expressions, so that the positions are the same floats
+    offsets = rng.random() if method == "systematic" else rng.random(n)
+    positions = (offsets + np.arange(n)) / n
+    return np.searchsorted(cumulative, positions, side="right").astype(np.intp)
+
+
+def _rebound(function: Callable, rng: np.random.Generator) -> Callable:
+    return types.FunctionType(
+        function.__code__,
+        {**function.__globals__, "random": rng.random},
+        function.__name__,
+        function.__defaults__,
+        function.__closure__,
+    )
+
+
+def filterpy_resample(
+    weights: ArrayLike, rng: np.random.Generator, method: str = "systematic"
+) -> np.ndarray:
+    """:func:`resample` computed by filterpy's own resampler (the reference implementation).
+
+    filterpy's function runs unchanged, as a copy whose global ``random``
+    is ``rng.random``, so it draws the same numbers :func:`resample` draws.
+
+    Examples
+    --------
+    >>> filterpy_resample([0.1, 0.6, 0.3], np.random.default_rng(0)).tolist()
+    [1, 1, 2]
+    """
+    w = _checked(weights, method)
     # Imported on first use: filterpy's package imports all of filterpy, scipy.stats
     # included (~1 s), which importing activetouch.estimators should not pay for.
     from filterpy import monte_carlo

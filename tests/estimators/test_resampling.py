@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from activetouch.estimators import resample
-from activetouch.estimators.resampling import METHODS
+from activetouch.estimators.resampling import METHODS, filterpy_resample
 
 weights = arrays(float, st.integers(1, 60), elements=st.floats(0, 1)).filter(
     lambda w: w.sum() > 1e-6
@@ -103,3 +103,19 @@ def test_invalid_weights_and_methods_raise():
         resample([], rng)
     with pytest.raises(ValueError, match="unknown resampling method 'residual'"):
         resample([1.0], rng, "residual")
+
+
+@settings(max_examples=60)
+@given(weights, st.sampled_from(METHODS), st.integers(0, 2**32 - 1))
+def test_the_vectorised_schemes_give_filterpys_indices_from_the_same_numbers(w, method, seed):
+    a = resample(w, np.random.default_rng(seed), method)
+    b = filterpy_resample(w, np.random.default_rng(seed), method)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_the_vectorised_schemes_match_filterpy_on_a_large_peaked_set():
+    rng = np.random.default_rng(3)
+    w = np.exp(-0.5 * rng.normal(0, 30, 20000) ** 2)  # most weights underflow to 0
+    for method in METHODS:
+        a = resample(w, np.random.default_rng(4), method)
+        np.testing.assert_array_equal(a, filterpy_resample(w, np.random.default_rng(4), method))
