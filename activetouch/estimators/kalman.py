@@ -30,11 +30,13 @@ class KalmanFilter(StateEstimator):
 
     The third member of the Bayesian-filter family of section 3.2, beside
     the histogram and particle filters. Each joint value of the discrete
-    variables (e.g. each object id) gets its own filterpy
-    ``UnscentedKalmanFilter`` over the continuous variables (e.g. position,
-    mm), with the observation model's :meth:`mean_observation
-    <GaussianMeanLikelihood.mean_observation>` as measurement function and
-    its noise variance as the measurement covariance. The hypotheses'
+    variables (e.g. each object id) gets its own unscented Kalman filter
+    over the continuous variables (e.g. position, mm), with the observation
+    model's :meth:`mean_observation <GaussianMeanLikelihood.mean_observation>`
+    as measurement function and its noise variance as the measurement
+    covariance. The update is filterpy's ``UnscentedKalmanFilter.update``,
+    computed for the whole bank at once in information form (see
+    ``reference`` and :meth:`_information_update`). The hypotheses'
     posterior probabilities are updated in log space with each filter's
     innovation log-likelihood ``log N(z; ẑ_k, S_k)``: the multiple-model
     adaptive estimator. (filterpy's ``MMAEFilterBank`` does the same with
@@ -349,7 +351,7 @@ class KalmanFilter(StateEstimator):
         So a tap costs ``O(n m^2 D)`` for ``n`` filters, not ``O(n D^3)``.
         Sigma points of zero covariance weight drop out of ``S`` and are left out.
         """
-        n, d = self._x.shape
+        n = self._x.shape[0]
         sigmas = self._sigma_points()
         m = sigmas.shape[1]
         states = {
@@ -378,9 +380,7 @@ class KalmanFilter(StateEstimator):
         self._P = self._P - spread + np.einsum("nmd,nme->nde", dx, a_dx)
         _, log_det_a = np.linalg.slogdet(a)
         log_det = np.sum(np.log(self._noise)) + np.sum(np.log(np.abs(c))) + log_det_a
-        mahalanobis = np.einsum("nD,nD->n", innovation, innovation) - np.einsum(
-            "nm,nm->n", r, a_r
-        )
+        mahalanobis = np.einsum("nD,nD->n", innovation, innovation) - np.einsum("nm,nm->n", r, a_r)
         return -0.5 * (self._dim_z * np.log(2 * np.pi) + log_det + mahalanobis)
 
     def _wrap(self, ukf: UnscentedKalmanFilter) -> None:

@@ -187,7 +187,7 @@ def test_runs_the_toy_loop_with_a_filter_bank():
         lambda s: world.mean(s["position"], s["object"]), world.noise**2
     )
     f = KalmanFilter(space, model, Translation("position", 0.1, 2.0), segments=4)
-    assert len(f.filters) == 3 * 4
+    assert len(f.belief) == 3 * 4
     rng = np.random.default_rng(0)
     runs = [run_episode(world, f, ActiveFocal(0.95, 0.0), rng, max_steps=20) for _ in range(50)]
     accuracy = np.mean([e.correct for e in runs])
@@ -195,3 +195,79 @@ def test_runs_the_toy_loop_with_a_filter_bank():
     # approximation (92% over 100 episodes; one Gaussian per object manages 40%);
     # it must still beat guessing (1/3) by a wide margin.
     assert accuracy > 0.8
+
+
+PINS = np.linspace(-40.0, 0.0, 127)
+
+
+def bumps(states):
+    """A TacTip-shaped nonlinear tap: 254 values, a bump per object under the sensor."""
+    x = np.asarray(states["position"])[:, None]
+    width = 2.0 + np.asarray(states.get("object", np.ones(x.shape[0])))[:, None]
+    bump = np.exp(-((PINS - x) ** 2) / width**2)
+    return np.concatenate([bump, 0.5 * bump * (PINS - x) / width], axis=1)
+
+
+@pytest.mark.parametrize("noise", [1e-2, 1e-4])
+def test_the_information_form_gives_filterpys_posterior(noise):
+    """The bank's update and filterpy's UKF update, on a 254-value nonlinear tap, agree."""
+    space = StateSpace([DiscreteVariable("object", [1, 2, 3]), POSITION])
+    # Unequal noise: with 252 equal eigenvalues filterpy's logpdf (scipy.linalg.eigh,
+    # LAPACK dsyevr in the bundled OpenBLAS) raises LinAlgError("Internal Error").
+    model = FunctionGaussianLikelihood(bumps, noise * np.linspace(0.5, 1.5, 254))
+    fast = KalmanFilter(space, model, MOTION, segments=5)
+    ref = KalmanFilter(space, model, MOTION, segments=5, reference=True)
+    assert len(ref.filters) == 15 and not fast.filters
+    rng = np.random.default_rng(5)
+    truth = {"object": np.array([2.0]), "position": np.array([-17.3])}
+    for t in range(6):
+        if t:
+            u = rng.uniform(-3, 3)
+            truth["position"] = truth["position"] + u
+            for f in (fast, ref):
+                f.predict(Move({"position": u}))
+        z = bumps(truth)[0] + rng.normal(0, np.sqrt(noise), 254)
+        for f in (fast, ref):
+            f.update(z)
+        a, b = fast.belief, ref.belief
+        np.testing.assert_allclose(a.means, b.means, rtol=0, atol=1e-9)
+        # filterpy's P - K S K' cancels: P+ is 1e-5 of P when the tap is sharp, and K
+        # comes through the inverse of S (condition number ~1e4), so it keeps ~7 digits
+        scale = np.abs(b.covariances).max(axis=(1, 2))[:, None, None]
+        np.testing.assert_allclose(a.covariances / scale, b.covariances / scale, atol=1e-6)
+        # log weights of unlikely hypotheses reach -1e5 and more: compare them relatively
+        np.testing.assert_allclose(a.log_weights, b.log_weights, rtol=1e-8, atol=1e-6)
+        np.testing.assert_allclose(a.weights, b.weights, rtol=1e-6, atol=1e-12)
+    a, b = fast.summary(), ref.summary()
+    assert a.estimate == pytest.approx(b.estimate, abs=1e-9)
+    assert a.probability == pytest.approx(b.probability, abs=1e-9)
+
+
+def test_the_information_form_wraps_a_periodic_bank_like_filterpy():
+    angle = ContinuousVariable("angle", 0.0, 360.0, resolution=10.0, periodic=True)
+    space = StateSpace([angle, ContinuousVariable("position", 0.0, 20.0, 0.5)])
+
+    def edge(s):
+        a = np.radians(s["angle"])[:, None]
+        x = s["position"][:, None]
+        return np.concatenate([np.cos(a + 0.1 * PINS), np.sin(a) * np.tanh(x - 10 - PINS / 8)], 1)
+
+    model = FunctionGaussianLikelihood(edge, 1e-2 * np.linspace(0.5, 1.5, 254))
+    b3 = CompositeMotion(Translation("position", 0.01, 1.0), AngleRandomWalk())
+    segments = {"angle": 6, "position": 2}
+    fast, ref = (KalmanFilter(space, model, b3, segments=segments, reference=r) for r in (0, 1))
+    rng = np.random.default_rng(2)
+    for t in range(4):
+        if t:
+            for f in (fast, ref):
+                f.predict(Move({"position": 1.5}))
+        z = edge({"angle": np.array([358.0]), "position": np.array([7.0 + 1.5 * t])})[0]
+        z = z + rng.normal(0, 0.1, 254)
+        for f in (fast, ref):
+            f.update(z)
+        np.testing.assert_allclose(fast.belief.means, ref.belief.means, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(
+            fast.belief.covariances, ref.belief.covariances, rtol=1e-7, atol=1e-12
+        )
+        np.testing.assert_allclose(fast.belief.log_weights, ref.belief.log_weights, atol=1e-6)
+    assert np.all((fast.belief.means[:, 0] >= 0) & (fast.belief.means[:, 0] < 360))
