@@ -68,6 +68,17 @@ class ObservationModel(ABC):
             all states).
         """
 
+    def prepare(self, states: Any) -> Any:
+        """States in the form :meth:`log_likelihood` evaluates fastest, for reuse.
+
+        A filter that evaluates many observations against one fixed set of
+        states (a particle filter's fixed prior) prepares them once and
+        passes the result as ``states``. By default the states themselves;
+        a model overrides this to do its per-state work ahead (for example
+        :meth:`NeuralGaussianLikelihood.prepare`).
+        """
+        return states
+
     def log_likelihood_table(self, observations: Any) -> np.ndarray:
         """Log-likelihood of many observations under every discrete state.
 

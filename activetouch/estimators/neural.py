@@ -38,6 +38,39 @@ def _variable_from_dict(d: Mapping[str, Any]) -> DiscreteVariable | ContinuousVa
     return ContinuousVariable(d["name"], d["low"], d["high"], d["resolution"], d["periodic"])
 
 
+_BLOCK = 512
+"""Rows per block of the hidden-layer evaluation: 512 x 50 activations are 200 kB."""
+
+
+class PreparedStates(Mapping):
+    """States with the per-state work of a :class:`NeuralGaussianLikelihood` done ahead.
+
+    Made by :meth:`NeuralGaussianLikelihood.prepare`: a read-only mapping
+    of the input variables' ``(n,)`` arrays, plus ``hidden`` (``(n, H)``
+    activations) and ``quadratic`` (``h G h'``, ``(n,)``).
+    """
+
+    def __init__(
+        self,
+        states: dict[str, np.ndarray],
+        hidden: np.ndarray,
+        quadratic: np.ndarray,
+        weights: dict[str, np.ndarray],
+    ) -> None:
+        for a in (*states.values(), hidden, quadratic):
+            a.setflags(write=False)
+        self._states, self.hidden, self.quadratic, self.weights = states, hidden, quadratic, weights
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self._states[name]
+
+    def __iter__(self):
+        return iter(self._states)
+
+    def __len__(self) -> int:
+        return len(self._states)
+
+
 def _min_max(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Centre and half-range per column, mapping the column's range onto [-1, 1].
 
@@ -415,8 +448,48 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
         self._require_fit()
         return self._noise_variance
 
+    def prepare(self, states: States) -> PreparedStates:
+        """The states with their hidden activations ``h`` and ``h G h'`` computed once.
+
+        :meth:`log_likelihood` of a :class:`PreparedStates` then costs one
+        ``(n, H)`` matrix-vector product per observation instead of the
+        ``O(n H^2)`` evaluation, with the same result to the last bit (a
+        particle filter's fixed prior: :class:`~activetouch.estimators.ParticleFilter`
+        ``fixed_prior``). It holds ``n x (H + 1)`` floats (8 MB for 20,000
+        states and H = 50) and belongs to these weights: after a new
+        :meth:`fit` or :meth:`load` it is refused.
+        """
+        self._require_fit()
+        checked = {v.name: np.asarray(states[v.name], dtype=float) for v in self.space}
+        hidden, quadratic = self._hidden_and_quadratic(checked)
+        return PreparedStates(checked, hidden, quadratic, self._weights)
+
+    def _hidden_and_quadratic(self, states: States) -> tuple[np.ndarray, np.ndarray]:
+        """``h = tanh(x W1 + b1)`` and ``h G h'`` per state, in blocks of rows.
+
+        Each row's values do not depend on the blocking (row ``i`` of a
+        product is computed from row ``i`` alone), so the result equals the
+        unblocked one bit for bit; blocks keep the ``(block, H)`` activations
+        in cache for large ``n``.
+        """
+        x = self.encode(states)
+        n = x.shape[0]
+        hidden = np.empty((n, self.hidden_size))
+        quadratic = np.empty(n)
+        for start in range(0, n, _BLOCK):
+            h = hidden[start : start + _BLOCK]
+            np.matmul(x[start : start + _BLOCK], self._w1, out=h)
+            h += self._b1
+            np.tanh(h, out=h)
+            quadratic[start : start + _BLOCK] = np.einsum("ij,ij->i", h @ self._gram, h)
+        return hidden, quadratic
+
     def log_likelihood(self, observation: Any, states: Any = None) -> np.ndarray:
-        """Gaussian log density of one observation under each of ``n`` states, shape ``(n,)``."""
+        """Gaussian log density of one observation under each of ``n`` states, shape ``(n,)``.
+
+        ``states`` is a mapping of ``(n,)`` arrays per input variable, or
+        the :class:`PreparedStates` of :meth:`prepare` (faster, same values).
+        """
         self._require_fit()
         if not isinstance(states, Mapping):
             raise ValueError(
@@ -429,8 +502,16 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
                 f"observation has {z.size} values; the model was trained on {self.n_outputs}"
             )
         c = self._b2 - (z - self._weights["output_mid"]) / self._weights["output_half"]
-        h = self._hidden(states)
-        sq = np.einsum("ij,ij->i", h @ self._gram, h) + 2 * (h @ (self._w2t @ c)) + c @ c
+        if isinstance(states, PreparedStates):
+            if states.weights is not self._weights:
+                raise ValueError(
+                    "these PreparedStates were prepared by another model (or before this one "
+                    "was refitted or loaded): prepare() them again"
+                )
+            h, quadratic = states.hidden, states.quadratic
+        else:
+            h, quadratic = self._hidden_and_quadratic(states)
+        sq = quadratic + 2 * (h @ (self._w2t @ c)) + c @ c
         # The expansion can dip a few ulps below zero when the fit is near perfect.
         return -0.5 * np.maximum(sq, 0.0) / self.variance + self._log_norm
 

@@ -15,7 +15,7 @@ from activetouch.estimators.base import (
     StateEstimator,
     check_observation,
 )
-from activetouch.estimators.resampling import METHODS, resample
+from activetouch.estimators.resampling import METHODS, filterpy_resample, resample
 
 Prior = Callable[[int, np.random.Generator], Mapping[str, np.ndarray]]
 """Draws ``n`` initial states: ``prior(n, rng) -> {name: (n,) array}``."""
@@ -82,6 +82,26 @@ class ParticleFilter(StateEstimator):
         sharp likelihood over angle x position), a larger first draw keeps
         the filter from locking onto the nearest of a few particles; the
         extra cost is one larger likelihood evaluation per episode.
+    fixed_prior : int, optional
+        A seed: the ``initial_particles`` prior particles are drawn once,
+        from ``numpy.random.default_rng(fixed_prior)``, and every
+        :meth:`reset` starts from that same set, whose per-state likelihood
+        work the observation model does once
+        (:meth:`~activetouch.estimators.ObservationModel.prepare`): every
+        episode's first tap then costs, for the neural model, one
+        ``(initial_particles, H)`` matrix-vector product instead of a full
+        evaluation (0.5 ms instead of 40 ms for 20,000 particles, see
+        docs/benchmarks.md). By default (``None``) each reset draws a new
+        prior from its Generator, as Table B.1 does. With a fixed prior the
+        episodes share one prior sample: a Monte Carlo error of the prior
+        (a gap between particles) repeats in every episode instead of
+        averaging out, which at 20,000 particles over the B.2 and B.3
+        spaces is well below the resolution.
+    reference : bool
+        Resample with filterpy's own resampler
+        (:func:`~activetouch.estimators.resampling.filterpy_resample`, a
+        Python loop over particles) instead of its vectorised equivalent:
+        the same indices, for speed comparisons (``benchmarks/particle.py``).
 
     Examples
     --------
@@ -112,6 +132,8 @@ class ParticleFilter(StateEstimator):
         resampling: str = "systematic",
         prior: Prior | None = None,
         initial_particles: int | None = None,
+        fixed_prior: int | None = None,
+        reference: bool = False,
     ) -> None:
         if not isinstance(space, StateSpace):
             raise TypeError(f"space must be a StateSpace, got {type(space).__name__}")
@@ -147,6 +169,10 @@ class ParticleFilter(StateEstimator):
         self.n_respawn = round(self.respawn * self.n_particles)
         self.resampling = resampling
         self.prior = prior if prior is not None else space.sample
+        self.fixed_prior = None if fixed_prior is None else int(fixed_prior)
+        self.reference = bool(reference)
+        self._fixed: tuple[ParticleBelief, Any] | None = None  # the prior, and it prepared
+        self._at_prior = False
         self._rng: np.random.Generator | None = None
         self._belief: ParticleBelief | None = None
         self._respawned = np.zeros(0, dtype=bool)
@@ -160,13 +186,24 @@ class ParticleFilter(StateEstimator):
                 f"call reset(rng), got {type(rng).__name__}"
             )
         self._rng = rng
-        self._belief = ParticleBelief(self.space, self.prior(self.initial_particles, rng))
-        if len(self._belief) != self.initial_particles:
-            raise ValueError(
-                f"the prior drew {len(self._belief)} particles; expected {self.initial_particles}"
-            )
+        if self.fixed_prior is None:
+            self._belief = self._draw_prior(rng)
+        else:
+            if self._fixed is None:
+                prior = self._draw_prior(np.random.default_rng(self.fixed_prior))
+                self._fixed = prior, self.observation_model.prepare(prior.states)
+            self._belief = self._fixed[0].copy()
+        self._at_prior = self.fixed_prior is not None
         self._respawned = np.zeros(self.initial_particles, dtype=bool)
         self._steps = 0
+
+    def _draw_prior(self, rng: np.random.Generator) -> ParticleBelief:
+        belief = ParticleBelief(self.space, self.prior(self.initial_particles, rng))
+        if len(belief) != self.initial_particles:
+            raise ValueError(
+                f"the prior drew {len(belief)} particles; expected {self.initial_particles}"
+            )
+        return belief
 
     def predict(self, action: Move) -> None:
         """Resample (respawning a fraction uniformly) and move the particles (Table B.1, 2-9)."""
@@ -175,13 +212,16 @@ class ParticleFilter(StateEstimator):
         # filterpy draws as many particles as there are weights (more than n_particles
         # after a larger first draw), in index order for the low-variance schemes: keep a
         # random subset, since a prefix would favour the particles that come first.
-        drawn = resample(belief.weights, rng, self.resampling)
+        drawn = (filterpy_resample if self.reference else resample)(
+            belief.weights, rng, self.resampling
+        )
         kept = belief.take(drawn[rng.permutation(drawn.size)[:n_keep]])
         moved = self.motion_model.move(kept.states, action, rng)
         if self.n_respawn:
             fresh = self.space.sample(self.n_respawn, rng)
             moved = {k: np.concatenate([moved[k], fresh[k]]) for k in self.space.names}
         self._belief = ParticleBelief(self.space, moved)
+        self._at_prior = False
         self._respawned = np.arange(self.n_particles) >= n_keep
 
     def update(self, observation: Any) -> None:
@@ -196,9 +236,8 @@ class ParticleFilter(StateEstimator):
         """
         belief, _ = self._require_reset()
         observation = check_observation(observation)
-        ll = np.asarray(
-            self.observation_model.log_likelihood(observation, belief.states), dtype=float
-        )
+        states = self._fixed[1] if self._at_prior else belief.states
+        ll = np.asarray(self.observation_model.log_likelihood(observation, states), dtype=float)
         if ll.shape != (len(belief),):
             raise ValueError(
                 f"{type(self.observation_model).__name__}.log_likelihood returned shape "

@@ -285,6 +285,31 @@ def test_drives_a_particle_filter_and_a_kalman_filter(model, tmp_path):
         assert abs(s.estimate["position"] - 1.3) < 0.1
 
 
+def test_blocked_and_prepared_evaluation_equal_the_plain_expansion_bit_for_bit(model):
+    states = random_states(1300, 4)  # more than one block of rows
+    z = truth(random_states(1, 5))[0]
+    h = np.tanh(model.encode(states) @ model._w1 + model._b1)
+    c = model._b2 - (z - model._weights["output_mid"]) / model._weights["output_half"]
+    sq = np.einsum("ij,ij->i", h @ model._gram, h) + 2 * (h @ (model._w2t @ c)) + c @ c
+    plain = -0.5 * np.maximum(sq, 0.0) / model.variance + model._log_norm
+    np.testing.assert_array_equal(model.log_likelihood(z, states), plain)
+    prepared = model.prepare(states)
+    assert set(prepared) == {"object", "position"} and prepared.hidden.shape == (1300, 16)
+    np.testing.assert_array_equal(model.log_likelihood(z, prepared), plain)
+
+
+def test_prepared_states_belong_to_the_weights_they_were_made_with(model, tmp_path):
+    prepared = model.prepare(random_states(10, 6))
+    model.save(tmp_path / "m.pt")
+    other = NeuralGaussianLikelihood.load(tmp_path / "m.pt")
+    z = truth(random_states(1, 7))[0]
+    np.testing.assert_array_equal(
+        other.log_likelihood(z, other.prepare(prepared)), model.log_likelihood(z, prepared)
+    )
+    with pytest.raises(ValueError, match="prepared by another model"):
+        other.log_likelihood(z, prepared)
+
+
 def test_importing_the_estimators_does_not_import_torch_or_filterpy():
     # torch and filterpy (which imports scipy.stats) each take about a second to import
     code = (

@@ -314,3 +314,47 @@ def test_summary_is_the_belief_summary():
     assert s == f.belief.summary(1)
     # posterior N(-3, 0.1^2): all but a sliver of the mass within +-0.25 mm of the estimate
     assert abs(s.estimate["position"] + 3.0) < 0.05 and s.probability["position"] > 0.95
+
+
+def test_a_fixed_prior_is_drawn_once_and_its_first_update_equals_a_fresh_one():
+    from activetouch.estimators import NeuralGaussianLikelihood
+
+    x = np.linspace(-10, 10, 81)
+    model = NeuralGaussianLikelihood(LINE, hidden_sizes=(8,), max_iterations=200)
+    model.fit({"position": x}, np.stack([np.sin(x / 3), x / 10], 1), np.random.default_rng(0))
+    model.variance = 1e-3
+    fixed = ParticleFilter(LINE, model, Translation("position", 0.01), 200, fixed_prior=7)
+    drawn = LINE.sample(200, np.random.default_rng(7))
+    plain = ParticleFilter(
+        LINE, model, Translation("position", 0.01), 200, prior=lambda n, r: drawn
+    )
+    z = model.mean_observation({"position": np.array([2.5])})[0]
+    for seed in (1, 2):  # every reset starts from the same prior, whatever its Generator
+        fixed.reset(np.random.default_rng(seed))
+        plain.reset(np.random.default_rng(seed))
+        np.testing.assert_array_equal(fixed.belief.states["position"], drawn["position"])
+        for step in range(3):
+            if step:
+                fixed.predict(Move({"position": 0.5}))
+                plain.predict(Move({"position": 0.5}))
+            fixed.update(z)
+            plain.update(z)
+            np.testing.assert_array_equal(fixed.belief.log_weights, plain.belief.log_weights)
+            np.testing.assert_array_equal(
+                fixed.belief.states["position"], plain.belief.states["position"]
+            )
+
+
+def test_the_reference_resampler_gives_the_same_episode():
+    fast, ref = (
+        ParticleFilter(LINE, identity(), Translation("position"), 300, reference=r)
+        for r in (False, True)
+    )
+    for f in (fast, ref):
+        f.reset(np.random.default_rng(3))
+        f.update([1.0])
+        for z in (2.1, 2.9, 4.2):
+            f.predict(Move({"position": 1.0}))
+            f.update([z])
+    np.testing.assert_array_equal(fast.belief.states["position"], ref.belief.states["position"])
+    np.testing.assert_array_equal(fast.belief.log_weights, ref.belief.log_weights)
