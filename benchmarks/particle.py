@@ -8,7 +8,19 @@ and a 6-50-254 network (127 pins x 2 mean displacements):
   and the same network evaluated in torch, for comparison;
 - one filter step, ``predict`` (systematic resampling with 10% respawned,
   B.2 translation) plus ``update`` (the neural likelihood), and each half;
-- the agent-state summary read after every step.
+- the agent-state summary read after every step;
+- a 10-tap episode as the particle agent runs it (500 particles, 20,000
+  prior particles weighed by the first tap: reset, update, summary, then
+  nine predict + update + summary);
+- each beside its reference, measured in the same invocation, as a ratio:
+  the previous implementation, which resampled with filterpy's Python loop
+  (``ParticleFilter(reference=True)``, the same indices and so the same
+  episode), and for the episode also the default random prior against a
+  fixed prior (``fixed_prior=0``: the first tap on prepared states).
+
+``--curve`` adds the cost curve of docs/benchmarks.md: update (likelihood of
+every particle plus the weight update) and predict time against the number
+of particles, 1,000 to 100,000, as a table, and a plot with ``--plot PATH``.
 
 The network is trained for a few iterations on synthetic B.2-shaped data:
 evaluation time does not depend on the weights' values.
@@ -20,7 +32,9 @@ them slower, not faster: once a larger product has woken OpenBLAS's threads,
 small ones wait on busy cores (on a shared 2-core machine the step's median
 went from 0.5 ms to 10 ms). This script therefore runs with one BLAS thread
 unless ``OPENBLAS_NUM_THREADS`` is already set; run many episodes in
-parallel processes instead. The setting is printed with the figures.
+parallel processes instead. The setting is printed with the figures;
+``--default-threads`` leaves the environment's setting alone (numpy's
+default is one OpenBLAS thread per core).
 """
 
 from __future__ import annotations
@@ -28,9 +42,11 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import sys
 import time
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # must precede the numpy import
+if "--default-threads" not in sys.argv:
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # must precede the numpy import
 
 import numpy as np
 import torch
@@ -44,7 +60,9 @@ from activetouch.estimators import (
     Translation,
 )
 
-TARGET_MS = 2.0
+TARGET_UPDATE_MS = 0.3
+TARGET_EPISODE_MS = 10.0
+CURVE = (1000, 2000, 5000, 10000, 20000, 50000, 100000)
 
 
 def b2_model(rng: np.random.Generator) -> tuple[StateSpace, NeuralGaussianLikelihood]:
@@ -95,10 +113,99 @@ def torch_evaluation(model: NeuralGaussianLikelihood, states, z):
     return run
 
 
+def episode_runner(model, space, fixed: bool, reference: bool, initial: int = 20000):
+    """A function running one 10-tap episode (a new Generator each time, seeded in turn)."""
+    f = ParticleFilter(
+        space,
+        model,
+        Translation("position", noise_scale=0.01),
+        n_particles=500,
+        initial_particles=initial,
+        fixed_prior=0 if fixed else None,
+        reference=reference,
+    )
+    taps = [
+        model.mean_observation({"object": np.array([3.0]), "position": np.array([-20.0 + t])})[0]
+        for t in np.arange(10) * 0.4
+    ]
+    move = Move({"position": 0.4})
+    seeds = iter(range(10**9))
+
+    def run():
+        f.reset(np.random.default_rng(next(seeds)))
+        f.update(taps[0])
+        f.summary()
+        for z in taps[1:]:
+            f.predict(move)
+            f.update(z)
+            f.summary()
+        return f
+
+    return run
+
+
+def curve_row(model, space, z, n: int, repeats: int) -> tuple[int, float, float, float, float]:
+    """At ``n`` particles: update, prepared update, predict and reference predict (ms)."""
+    move = Move({"position": 0.05})
+    motion = Translation("position", noise_scale=0.01)
+    f = ParticleFilter(space, model, motion, n)
+    ref = ParticleFilter(space, model, motion, n, reference=True)
+    prepared = ParticleFilter(space, model, motion, n, fixed_prior=0)
+    for g in (f, ref, prepared):
+        g.reset(np.random.default_rng(1))
+        g.update(z)
+    return (
+        n,
+        float(np.median(timed(lambda: f.update(z), repeats))),
+        # no predict in between: the prior is still the prepared one
+        float(np.median(timed(lambda: prepared.update(z), repeats))),
+        float(np.median(timed(lambda: f.predict(move), repeats))),
+        float(np.median(timed(lambda: ref.predict(move), max(3, repeats // 4)))),
+    )
+
+
+def curve(model, space, z, repeats: int) -> list[tuple[int, float, float, float, float]]:
+    """:func:`curve_row` for every particle count of :data:`CURVE`."""
+    return [curve_row(model, space, z, n, max(5, repeats * 500 // n)) for n in CURVE]
+
+
+def plot_curve(rows, path: str, note: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = np.array([r[0] for r in rows])
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    styles = [
+        ("update: likelihood of every particle + weights", 1, "o-", "tab:blue"),
+        ("update on a prepared (fixed) prior", 2, "s-", "tab:green"),
+        ("predict: resample (vectorised) + move", 3, "^-", "tab:orange"),
+        ("predict, reference (filterpy's resampling loop)", 4, "v--", "tab:red"),
+    ]
+    for label, col, style, colour in styles:
+        ax.loglog(n, [r[col] for r in rows], style, color=colour, label=label)
+    ax.loglog(n, n / n[0] * rows[0][1], ":", color="grey", label="linear in particles")
+    ax.set_xlabel("particles")
+    ax.set_ylabel("time per call (ms, median)")
+    ax.set_title("Particle filter cost, 6-50-254 neural model (B.2)", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.text(0.01, 0.01, note, fontsize=7, color="grey")
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    fig.savefig(path, dpi=120)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=2000, help="timed calls per figure")
     parser.add_argument("--particles", type=int, default=500)
+    parser.add_argument("--episodes", type=int, default=100, help="timed episodes per figure")
+    parser.add_argument("--curve", action="store_true", help="also time 1k-100k particles")
+    parser.add_argument("--plot", help="write the cost curve's plot here (with --curve)")
+    parser.add_argument(
+        "--default-threads", action="store_true", help="leave OPENBLAS_NUM_THREADS as it is"
+    )
     args = parser.parse_args()
 
     rng = np.random.default_rng(0)
@@ -111,9 +218,17 @@ def main() -> None:
     states = f.belief.states
     move = Move({"position": 0.05})
 
+    ref = ParticleFilter(space, model, motion, n_particles=args.particles, reference=True)
+    ref.reset(np.random.default_rng(1))
+    ref.update(z)
+
     def step():
         f.predict(move)
         f.update(z)
+
+    def reference_step():
+        ref.predict(move)
+        ref.update(z)
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
@@ -130,10 +245,21 @@ def main() -> None:
         ),
         ("neural log-likelihood, torch (1 thread)", torch_ms),
         ("filter step: predict + update", timed(step, args.repeats)),
+        ("  reference step (filterpy resampling)", timed(reference_step, args.repeats)),
         ("  predict (resample, respawn, move)", timed(lambda: f.predict(move), args.repeats)),
+        ("  reference predict", timed(lambda: ref.predict(move), args.repeats)),
         ("  update (neural likelihood)", timed(lambda: f.update(z), args.repeats)),
         ("summary (agent state)", timed(f.summary, args.repeats)),
     ]
+    episodes = [
+        (name, timed(episode_runner(model, space, fixed, reference), args.episodes))
+        for name, fixed, reference in (
+            ("episode, reference (filterpy resampling)", False, True),
+            ("episode (random prior, as Table B.1)", False, False),
+            ("episode (fixed prior, fixed_prior=0)", True, False),
+        )
+    ]
+    rows += episodes
     arch = f"{model.n_inputs}-{model.hidden_size}-{model.n_outputs}"
     print(f"particle filter, {args.particles} particles, {arch} network, {args.repeats} calls each")
     print(
@@ -144,10 +270,42 @@ def main() -> None:
     for name, ms in rows:
         p10, p50, p90 = np.percentile(ms, [10, 50, 90])
         print(f"{name:42s} {p50:10.3f} {p10:8.3f} {p90:8.3f}")
-    print(f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}")
-    full = np.median(rows[3][1])
-    verdict = "under" if full < TARGET_MS else "OVER"
-    print(f"one step: {full:.3f} ms median, {verdict} the {TARGET_MS} ms target")
+    print(
+        f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}, "
+        f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+    )
+    median = {name: float(np.median(ms)) for name, ms in rows}
+    step, ref_step = median["filter step: predict + update"], median[rows[4][0]]
+    print(f"step: {step:.3f} ms, reference {ref_step:.3f} ms: {ref_step / step:.2f}x faster")
+    update = median["  update (neural likelihood)"]
+    verdict = "under" if update <= TARGET_UPDATE_MS else "OVER"
+    print(f"update: {update:.3f} ms, {verdict} the {TARGET_UPDATE_MS} ms target")
+    ref_ep, ep, fixed = (median[name] for name, _ in episodes)
+    for name, value in (("random prior", ep), ("fixed prior", fixed)):
+        verdict = "under" if value <= TARGET_EPISODE_MS else "OVER"
+        print(
+            f"episode, {name}: {value:.2f} ms, reference {ref_ep:.2f} ms: "
+            f"{ref_ep / value:.2f}x faster, {verdict} the {TARGET_EPISODE_MS} ms target"
+        )
+    if args.curve:
+        table = curve(model, space, z, max(20, args.repeats // 10))
+        print(
+            f"{'particles':>9s} {'update ms':>10s} {'prepared ms':>12s} {'predict ms':>11s} "
+            f"{'ref predict ms':>15s} {'ratio':>6s}"
+        )
+        for n, up, prep, pred, ref_pred in table:
+            print(
+                f"{n:9d} {up:10.3f} {prep:12.3f} {pred:11.3f} {ref_pred:15.3f} "
+                f"{ref_pred / pred:6.1f}"
+            )
+        if args.plot:
+            note = (
+                f"{platform.machine()}, {os.cpu_count()} shared cores, load average "
+                f"{os.getloadavg()[0]:.1f}, OPENBLAS_NUM_THREADS="
+                f"{os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}"
+            )
+            plot_curve(table, args.plot, note)
+            print(f"wrote {args.plot}")
 
 
 if __name__ == "__main__":

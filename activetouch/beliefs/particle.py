@@ -83,13 +83,23 @@ class ParticleBelief(MixedBelief):
         lw = initial_log_weights(log_weights, n)
         self._init(space, checked, lw)
 
-    def _init(self, space: StateSpace, states: dict[str, np.ndarray], lw: np.ndarray) -> None:
+    def _init(
+        self,
+        space: StateSpace,
+        states: dict[str, np.ndarray],
+        lw: np.ndarray,
+        caches: tuple[dict, dict] | None = None,
+    ) -> None:
         for x in states.values():
             x.setflags(write=False)
         self.space = space
         self._states = states
         self._log_w = lw
-        self._index_cache: dict[str, np.ndarray] = {}
+        # What depends on the (read-only) states alone: discrete indices and, per
+        # continuous variable, the sort order; shared by copies, which share the states.
+        self._index_cache: dict[str, np.ndarray]
+        self._order_cache: dict[str, np.ndarray]
+        self._index_cache, self._order_cache = caches if caches is not None else ({}, {})
 
     @classmethod
     def _trusted(
@@ -123,7 +133,14 @@ class ParticleBelief(MixedBelief):
 
     def copy(self) -> ParticleBelief:
         """An independent copy (the particle arrays are shared: they are read-only)."""
-        return ParticleBelief._trusted(self.space, dict(self._states), self._log_w.copy())
+        out = ParticleBelief.__new__(ParticleBelief)
+        out._init(
+            self.space,
+            dict(self._states),
+            self._log_w.copy(),
+            (self._index_cache, self._order_cache),
+        )
+        return out
 
     def take(self, indices: ArrayLike) -> ParticleBelief:
         """The particles at ``indices`` (repeats allowed), equally weighted: a resample."""
@@ -207,7 +224,9 @@ class ParticleBelief(MixedBelief):
             d = var.difference(x, m)
             return (d >= -half) & (d < half)
 
-        m, inside = self._densest_window(var, x, w)
+        if name not in self._order_cache:
+            self._order_cache[name] = np.argsort(x, kind="stable")
+        m, inside = self._densest_window(var, x, w, self._order_cache[name])
         # Flat-kernel mean-shift reaches a fixed point in finitely many steps; the
         # cap only guards against cycling between windows of equal mass.
         for _ in range(100):
@@ -224,7 +243,7 @@ class ParticleBelief(MixedBelief):
 
     @staticmethod
     def _densest_window(
-        var: ContinuousVariable, x: np.ndarray, w: np.ndarray
+        var: ContinuousVariable, x: np.ndarray, w: np.ndarray, order: np.ndarray
     ) -> tuple[float, np.ndarray]:
         """The interval ``[a, a + resolution)`` holding the most weight: its centre and members.
 
@@ -232,8 +251,8 @@ class ParticleBelief(MixedBelief):
         interval right until its left end meets a particle loses no mass. The
         members are found by rank, not by distance from the centre, which
         rounding could move a particle at the interval's edge out of.
+        ``order`` is the stable argsort of ``x``.
         """
-        order = np.argsort(x, kind="stable")
         xs, ws = x[order], w[order]
         if var.periodic:
             xs = np.concatenate([xs, xs + var.period])

@@ -31,6 +31,7 @@ from activetouch.estimators.gaussian_mean import FunctionGaussianLikelihood, Gau
 from activetouch.estimators.histogram import HistogramFilter
 from activetouch.estimators.histogram_likelihood import HistogramLikelihood
 from activetouch.estimators.kalman import KalmanFilter
+from activetouch.estimators.kld import KLDSampling
 from activetouch.estimators.particle import ParticleFilter
 from activetouch.estimators.resampling import resample
 from activetouch.estimators.translation import Translation
@@ -47,6 +48,7 @@ __all__ = [
     "HistogramFilter",
     "HistogramLikelihood",
     "KalmanFilter",
+    "KLDSampling",
     "MotionModel",
     "NeuralGaussianLikelihood",
     "ObservationModel",

@@ -15,6 +15,7 @@ from activetouch.estimators.base import (
     StateEstimator,
     check_observation,
 )
+from activetouch.estimators.kld import KLDSampling
 from activetouch.estimators.resampling import METHODS, filterpy_resample, resample
 
 Prior = Callable[[int, np.random.Generator], Mapping[str, np.ndarray]]
@@ -97,6 +98,12 @@ class ParticleFilter(StateEstimator):
         (a gap between particles) repeats in every episode instead of
         averaging out, which at 20,000 particles over the B.2 and B.3
         spaces is well below the resolution.
+    kld : KLDSampling, optional
+        Adapt the number of particles at every resampling to the belief's
+        spread (Fox's KLD-sampling): ``n_particles`` becomes the most kept,
+        and a belief gathered into a few cells keeps as few as ``kld.n_min``
+        (plus the ``respawn`` fraction of the total). By default the count
+        is fixed at ``n_particles``, as in appendix B.
     reference : bool
         Resample with filterpy's own resampler
         (:func:`~activetouch.estimators.resampling.filterpy_resample`, a
@@ -133,6 +140,7 @@ class ParticleFilter(StateEstimator):
         prior: Prior | None = None,
         initial_particles: int | None = None,
         fixed_prior: int | None = None,
+        kld: KLDSampling | None = None,
         reference: bool = False,
     ) -> None:
         if not isinstance(space, StateSpace):
@@ -171,6 +179,9 @@ class ParticleFilter(StateEstimator):
         self.prior = prior if prior is not None else space.sample
         self.fixed_prior = None if fixed_prior is None else int(fixed_prior)
         self.reference = bool(reference)
+        if kld is not None and not isinstance(kld, KLDSampling):
+            raise TypeError(f"kld must be a KLDSampling, got {type(kld).__name__}")
+        self.kld = kld
         self._fixed: tuple[ParticleBelief, Any] | None = None  # the prior, and it prepared
         self._at_prior = False
         self._rng: np.random.Generator | None = None
@@ -217,12 +228,18 @@ class ParticleFilter(StateEstimator):
         )
         kept = belief.take(drawn[rng.permutation(drawn.size)[:n_keep]])
         moved = self.motion_model.move(kept.states, action, rng)
-        if self.n_respawn:
-            fresh = self.space.sample(self.n_respawn, rng)
+        n_respawn = self.n_respawn
+        if self.kld is not None:
+            # the moved particles are in random order: a prefix is a sample of them
+            n_keep = self.kld.count(self.space, moved)
+            moved = {k: v[:n_keep] for k, v in moved.items()}
+            n_respawn = round(self.respawn * n_keep / (1.0 - self.respawn))
+        if n_respawn:
+            fresh = self.space.sample(n_respawn, rng)
             moved = {k: np.concatenate([moved[k], fresh[k]]) for k in self.space.names}
         self._belief = ParticleBelief(self.space, moved)
         self._at_prior = False
-        self._respawned = np.arange(self.n_particles) >= n_keep
+        self._respawned = np.arange(n_keep + n_respawn) >= n_keep
 
     def update(self, observation: Any) -> None:
         """Weight every particle by the observation's likelihood (Table B.1, line 10).
