@@ -55,6 +55,7 @@ from activetouch.actions import Move
 from activetouch.beliefs import ContinuousVariable, DiscreteVariable, StateSpace
 from activetouch.estimators import (
     GaussianMeanLikelihood,
+    KLDSampling,
     NeuralGaussianLikelihood,
     ParticleFilter,
     Translation,
@@ -113,7 +114,9 @@ def torch_evaluation(model: NeuralGaussianLikelihood, states, z):
     return run
 
 
-def episode_runner(model, space, fixed: bool, reference: bool, initial: int = 20000):
+def episode_runner(
+    model, space, fixed: bool, reference: bool, kld: bool = False, initial: int = 20000
+):
     """A function running one 10-tap episode (a new Generator each time, seeded in turn)."""
     f = ParticleFilter(
         space,
@@ -122,6 +125,7 @@ def episode_runner(model, space, fixed: bool, reference: bool, initial: int = 20
         n_particles=500,
         initial_particles=initial,
         fixed_prior=0 if fixed else None,
+        kld=KLDSampling() if kld else None,
         reference=reference,
     )
     taps = [
@@ -252,11 +256,12 @@ def main() -> None:
         ("summary (agent state)", timed(f.summary, args.repeats)),
     ]
     episodes = [
-        (name, timed(episode_runner(model, space, fixed, reference), args.episodes))
-        for name, fixed, reference in (
+        (name, timed(episode_runner(model, space, *how), args.episodes))
+        for name, *how in (
             ("episode, reference (filterpy resampling)", False, True),
             ("episode (random prior, as Table B.1)", False, False),
             ("episode (fixed prior, fixed_prior=0)", True, False),
+            ("episode (fixed prior and KLD-sampling)", True, False, True),
         )
     ]
     rows += episodes
@@ -280,8 +285,8 @@ def main() -> None:
     update = median["  update (neural likelihood)"]
     verdict = "under" if update <= TARGET_UPDATE_MS else "OVER"
     print(f"update: {update:.3f} ms, {verdict} the {TARGET_UPDATE_MS} ms target")
-    ref_ep, ep, fixed = (median[name] for name, _ in episodes)
-    for name, value in (("random prior", ep), ("fixed prior", fixed)):
+    ref_ep, ep, fixed, kld = (median[name] for name, _ in episodes)
+    for name, value in (("random prior", ep), ("fixed prior", fixed), ("fixed prior + KLD", kld)):
         verdict = "under" if value <= TARGET_EPISODE_MS else "OVER"
         print(
             f"episode, {name}: {value:.2f} ms, reference {ref_ep:.2f} ms: "

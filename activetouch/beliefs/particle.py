@@ -98,7 +98,7 @@ class ParticleBelief(MixedBelief):
         # What depends on the (read-only) states alone: discrete indices and, per
         # continuous variable, the sort order; shared by copies, which share the states.
         self._index_cache: dict[str, np.ndarray]
-        self._order_cache: dict[str, np.ndarray]
+        self._order_cache: dict[str, tuple[np.ndarray, np.ndarray]]
         self._index_cache, self._order_cache = caches if caches is not None else ({}, {})
 
     @classmethod
@@ -225,8 +225,8 @@ class ParticleBelief(MixedBelief):
             return (d >= -half) & (d < half)
 
         if name not in self._order_cache:
-            self._order_cache[name] = np.argsort(x, kind="stable")
-        m, inside = self._densest_window(var, x, w, self._order_cache[name])
+            self._order_cache[name] = self._window_ranks(var, x)
+        m, inside = self._densest_window(var, x, w, *self._order_cache[name])
         # Flat-kernel mean-shift reaches a fixed point in finitely many steps; the
         # cap only guards against cycling between windows of equal mass.
         for _ in range(100):
@@ -242,8 +242,23 @@ class ParticleBelief(MixedBelief):
         return m, float(min(np.sum(w[inside]), 1.0))
 
     @staticmethod
+    def _window_ranks(var: ContinuousVariable, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What :meth:`_densest_window` needs of the states alone (cached per belief).
+
+        ``order``, the stable argsort of ``x``, and ``right``: for the
+        interval starting at each sorted particle, the rank one past its
+        last member (in the doubled list of a periodic variable).
+        """
+        order = np.argsort(x, kind="stable")
+        xs = x[order]
+        if var.periodic:
+            xs = np.concatenate([xs, xs + var.period])
+        right = np.searchsorted(xs, xs[: x.size] + var.resolution, side="left")
+        return order, right
+
+    @staticmethod
     def _densest_window(
-        var: ContinuousVariable, x: np.ndarray, w: np.ndarray, order: np.ndarray
+        var: ContinuousVariable, x: np.ndarray, w: np.ndarray, order: np.ndarray, right: np.ndarray
     ) -> tuple[float, np.ndarray]:
         """The interval ``[a, a + resolution)`` holding the most weight: its centre and members.
 
@@ -251,15 +266,13 @@ class ParticleBelief(MixedBelief):
         interval right until its left end meets a particle loses no mass. The
         members are found by rank, not by distance from the centre, which
         rounding could move a particle at the interval's edge out of.
-        ``order`` is the stable argsort of ``x``.
+        ``order`` and ``right`` come from :meth:`_window_ranks`.
         """
         xs, ws = x[order], w[order]
         if var.periodic:
-            xs = np.concatenate([xs, xs + var.period])
             ws = np.concatenate([ws, ws])
         cum = np.concatenate([[0.0], np.cumsum(ws)])
         n = x.size
-        right = np.searchsorted(xs, xs[:n] + var.resolution, side="left")
         best = int(np.argmax(cum[right] - cum[:n]))
         inside = np.zeros(n, dtype=bool)
         inside[order[np.arange(best, right[best]) % n]] = True
