@@ -17,7 +17,7 @@ two posteriors after the timed taps.
 
 Run from the repository root: ``python benchmarks/kalman.py`` (about a
 minute; ``--reference-taps`` sets how many of the slow reference taps are
-timed).
+timed; ``--default-threads`` leaves ``OPENBLAS_NUM_THREADS`` as it is).
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ import sys
 import time
 from pathlib import Path
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: see benchmarks/particle.py
+if "--default-threads" not in sys.argv:
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: benchmarks/particle.py
 
 import numpy as np
 
@@ -112,6 +113,9 @@ def main() -> None:
     parser.add_argument("--taps", type=int, default=50, help="timed information-form taps")
     parser.add_argument("--reference-taps", type=int, default=2, help="timed filterpy taps")
     parser.add_argument("--tasks", nargs="+", default=["cylinders", "edge"])
+    parser.add_argument(
+        "--default-threads", action="store_true", help="leave OPENBLAS_NUM_THREADS as it is"
+    )
     args = parser.parse_args()
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} cores, load average "

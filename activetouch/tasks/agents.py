@@ -304,10 +304,12 @@ class KalmanAgent(NeuralAgent):
         Segments per continuous variable; by default "where" segments four
         grid cells wide (25 of 1.6 mm over the cylinders' 40 mm, 10 of about
         2 mm over the edge's 19.5 mm) and, for an angle, one per class (36 of
-        10 degrees). Each filter evaluates the 254-value observation model
-        and inverts its innovation covariance at every tap, so a bank this
-        size costs seconds per tap (3 s for the cylinders' 125 filters on
-        two busy cores).
+        10 degrees). Every tap evaluates the 254-value observation model at
+        each filter's sigma points and updates the whole bank in information
+        form (a small solve per filter, not a 254 x 254 inverse): about
+        10 ms for the cylinders' 125 filters and 35 ms for the edge's 360 on
+        two busy cores, against 6 s and 15 s with filterpy's update
+        (``benchmarks/kalman.py``).
     variance, training
         See :class:`NeuralAgent`.
     """
