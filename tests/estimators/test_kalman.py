@@ -1,6 +1,8 @@
 import numpy as np
 import pytest
 from filterpy.kalman import KalmanFilter as FilterpyKalman
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.special import ndtr
 from scipy.stats import multivariate_normal
 
@@ -271,3 +273,36 @@ def test_the_information_form_wraps_a_periodic_bank_like_filterpy():
         )
         np.testing.assert_allclose(fast.belief.log_weights, ref.belief.log_weights, atol=1e-6)
     assert np.all((fast.belief.means[:, 0] >= 0) & (fast.belief.means[:, 0] < 360))
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    st.floats(-35.0, -5.0),
+    st.floats(0.05, 20.0),
+    st.floats(1e-4, 1.0),
+    st.floats(0.3, 3.0),
+    st.integers(0, 2**32 - 1),
+)
+def test_one_information_form_update_is_filterpys_update(mean, variance, noise, width, seed):
+    """Any prior, noise and bump width: the same posterior and innovation likelihood."""
+    pins = np.linspace(-40.0, 0.0, 40)
+
+    def tap(states):
+        x = np.asarray(states["position"])[:, None]
+        return np.concatenate([np.exp(-((pins - x) ** 2) / width**2), np.tanh(pins - x)], 1)
+
+    space = StateSpace([POSITION])
+    r = noise * np.random.default_rng(seed).uniform(0.5, 1.5, 80)
+    model = FunctionGaussianLikelihood(tap, r)
+    prior = {"prior_mean": {"position": mean}, "prior_variance": {"position": variance}}
+    fast = KalmanFilter(space, model, MOTION, **prior)
+    ref = KalmanFilter(space, model, MOTION, **prior, reference=True)
+    z = tap({"position": np.array([mean + 0.7])})[0]
+    z = z + np.random.default_rng(seed).normal(0, np.sqrt(noise), 80)
+    ll = fast._information_update(z)
+    ref.filters[0].sigmas_f = ref._points.sigma_points(ref.filters[0].x, ref.filters[0].P)
+    ref.filters[0].update(z)
+    expected = ref.filters[0]
+    assert fast._x[0, 0] == pytest.approx(expected.x[0], abs=1e-8 * (1 + abs(mean)))
+    assert fast._P[0, 0, 0] == pytest.approx(expected.P[0, 0], rel=1e-6, abs=1e-12 * variance)
+    assert ll[0] == pytest.approx(expected.log_likelihood, rel=1e-9, abs=1e-7)
