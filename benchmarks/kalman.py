@@ -92,7 +92,7 @@ def bank(name: str, reference: bool):
 
 
 def taps(name: str, reference: bool, n: int) -> tuple[np.ndarray, KalmanFilter]:
-    """Milliseconds of each of ``n`` taps (predict + update), after a first update."""
+    """CPU milliseconds of each of ``n`` taps (predict + update), after a first update."""
     f, model, truth = bank(name, reference)
     rng = np.random.default_rng(1)
     noise = np.sqrt(model.noise_variance)
@@ -101,10 +101,10 @@ def taps(name: str, reference: bool, n: int) -> tuple[np.ndarray, KalmanFilter]:
     for i in range(n):
         truth["position"] = truth["position"] + 0.1
         z = model.mean_observation(truth)[0] + rng.normal(0, noise)
-        start = time.perf_counter()
+        start = time.process_time()  # CPU time: see benchmarks/particle.py's timed()
         f.predict(Move({"position": 0.1}))
         f.update(z)
-        out[i] = (time.perf_counter() - start) * 1e3
+        out[i] = (time.process_time() - start) * 1e3
     return out, f
 
 
@@ -123,6 +123,7 @@ def main() -> None:
         f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}"
     )
     print(f"{'task':10s} {'filters':>7s} {'info ms':>9s} {'filterpy ms':>12s} {'ratio':>7s}  diff")
+    print("(CPU time per tap, median)")
     for name in args.tasks:
         # same taps for both: the reference's first taps are compared with the fast one's
         ref_ms, ref = taps(name, True, args.reference_taps)

@@ -82,15 +82,26 @@ def b2_model(rng: np.random.Generator) -> tuple[StateSpace, NeuralGaussianLikeli
     return space, model.fit(states, taps, rng)
 
 
+CLOCKS = {"cpu": time.process_time, "wall": time.perf_counter}
+CLOCK = [time.process_time]  # set by --clock
+
+
 def timed(fn, repeats: int) -> np.ndarray:
-    """Wall time of each of ``repeats`` calls, in ms (after a warm-up)."""
+    """Time of each of ``repeats`` calls, in ms (after a warm-up), on the ``--clock``.
+
+    On a shared machine the scheduler takes the CPU away for tens of
+    milliseconds at a time, which a wall clock charges to whatever call was
+    running; the process's CPU time (the default) does not, and equals the
+    wall time on an idle machine with one BLAS thread.
+    """
+    clock = CLOCK[0]
     for _ in range(min(20, repeats)):
         fn()
     out = np.empty(repeats)
     for i in range(repeats):
-        t = time.perf_counter()
+        t = clock()
         fn()
-        out[i] = time.perf_counter() - t
+        out[i] = clock() - t
     return out * 1e3
 
 
@@ -210,7 +221,9 @@ def main() -> None:
     parser.add_argument(
         "--default-threads", action="store_true", help="leave OPENBLAS_NUM_THREADS as it is"
     )
+    parser.add_argument("--clock", choices=sorted(CLOCKS), default="cpu", help="what is timed")
     args = parser.parse_args()
+    CLOCK[0] = CLOCKS[args.clock]
 
     rng = np.random.default_rng(0)
     space, model = b2_model(rng)
@@ -271,7 +284,7 @@ def main() -> None:
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}, numpy {np.__version__}, torch {torch.__version__}"
     )
-    print(f"{'':42s} {'median ms':>10s} {'p10 ms':>8s} {'p90 ms':>8s}")
+    print(f"{args.clock + ' time':42s} {'median ms':>10s} {'p10 ms':>8s} {'p90 ms':>8s}")
     for name, ms in rows:
         p10, p50, p90 = np.percentile(ms, [10, 50, 90])
         print(f"{name:42s} {p50:10.3f} {p10:8.3f} {p90:8.3f}")
