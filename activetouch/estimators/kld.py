@@ -84,9 +84,14 @@ class KLDSampling:
                 columns.append(np.floor((x - v.low) / v.resolution).astype(np.int64))
             else:
                 columns.append(v.index_of(x).astype(np.int64))
-        keys = np.stack(columns, axis=1)
-        n = keys.shape[0]
-        _, first = np.unique(keys, axis=0, return_index=True)
+        # one integer per bin (mixed radix over the occupied ranges): a 1-D unique is
+        # far cheaper than np.unique(axis=0) on the columns
+        keys = np.zeros(columns[0].size, dtype=np.int64)
+        for c in columns:
+            c = c - c.min()
+            keys = keys * (int(c.max()) + 1) + c
+        n = keys.size
+        _, first = np.unique(keys, return_index=True)
         new_bin = np.zeros(n, dtype=bool)
         new_bin[first] = True
         bins = np.cumsum(new_bin)  # bins occupied by the first 1, 2, ... particles
