@@ -184,7 +184,7 @@ def curve(model, space, z, repeats: int) -> list[tuple[int, float, float, float,
     return [curve_row(model, space, z, n, max(5, repeats * 500 // n)) for n in CURVE]
 
 
-def plot_curve(rows, path: str, note: str) -> None:
+def plot_curve(rows, path: str, note: str, clock: str = "cpu") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -202,7 +202,7 @@ def plot_curve(rows, path: str, note: str) -> None:
         ax.loglog(n, [r[col] for r in rows], style, color=colour, label=label)
     ax.loglog(n, n / n[0] * rows[0][1], ":", color="grey", label="linear in particles")
     ax.set_xlabel("particles")
-    ax.set_ylabel("time per call (ms, median)")
+    ax.set_ylabel(f"{'CPU' if clock == 'cpu' else 'wall'} time per call (ms, median)")
     ax.set_title("Particle filter cost, 6-50-254 neural model (B.2)", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
@@ -322,7 +322,7 @@ def main() -> None:
                 f"{os.getloadavg()[0]:.1f}, OPENBLAS_NUM_THREADS="
                 f"{os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}"
             )
-            plot_curve(table, args.plot, note)
+            plot_curve(table, args.plot, note, args.clock)
             print(f"wrote {args.plot}")
 
 
