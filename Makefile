@@ -8,12 +8,12 @@ STAMP := $(VENV)/.installed
 # matrix products (10x slower under load); one thread per process is faster here.
 export OPENBLAS_NUM_THREADS ?= 1
 
-.PHONY: demo test lint slow benchmarks clean
+.PHONY: demo test lint slow benchmarks clean docs
 
 $(STAMP): pyproject.toml
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet "$(TORCH_SPEC)"
-	$(VENV)/bin/pip install --quiet -e ".[dev]"
+	$(VENV)/bin/pip install --quiet -e ".[dev,gym,docs]"
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -25,6 +25,10 @@ test: $(STAMP)
 
 slow: $(STAMP)
 	$(VENV)/bin/python -m pytest -m slow
+
+# the API reference and the tutorials as HTML, in build/docs (ignored); warnings are errors
+docs: $(STAMP)
+	$(VENV)/bin/sphinx-build -W --keep-going -q -b html docs build/docs
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

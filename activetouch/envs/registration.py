@@ -1,0 +1,83 @@
+"""The registered environment ids and the entry points ``gymnasium.make`` calls."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+
+from activetouch.envs.contour import ContourEnv
+from activetouch.envs.perception import PerceptionEnv
+from activetouch.envs.vector import PerceptionVectorEnv
+from activetouch.tasks.contour import ContourTask
+from activetouch.tasks.perception import CurvatureTask, OrientationTask
+
+ENV_IDS = ("activetouch/Curvature-v0", "activetouch/Orientation-v0", "activetouch/Contour-v0")
+"""The ids this package registers with Gymnasium."""
+
+_ENV_OPTIONS = ("observation", "targets", "reach", "estimator")
+
+
+def _split(options: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    env = {k: options.pop(k) for k in _ENV_OPTIONS if k in options}
+    return env, options
+
+
+def curvature(render_mode: str | None = None, **options: Any) -> PerceptionEnv:
+    """``activetouch/Curvature-v0``: :class:`PerceptionEnv` over a :class:`CurvatureTask`.
+
+    Environment options (``observation``, ``targets``, ``reach``,
+    ``estimator``) go to the environment, the rest (``c``, ``seed``,
+    ``max_steps``, ...) to the task.
+    """
+    env, task = _split(options)
+    return PerceptionEnv(CurvatureTask(**task), render_mode=render_mode, **env)
+
+
+def orientation(render_mode: str | None = None, **options: Any) -> PerceptionEnv:
+    """``activetouch/Orientation-v0``: :class:`PerceptionEnv` over an :class:`OrientationTask`."""
+    env, task = _split(options)
+    return PerceptionEnv(OrientationTask(**task), render_mode=render_mode, **env)
+
+
+def contour(
+    render_mode: str | None = None, offset: float = 0.0, reach: int | None = None, **task: Any
+) -> ContourEnv:
+    """``activetouch/Contour-v0``: :class:`ContourEnv`; other options go to :class:`ContourTask`."""
+    return ContourEnv(ContourTask(**task), offset=offset, reach=reach, render_mode=render_mode)
+
+
+def curvature_vector(num_envs: int, **options: Any) -> PerceptionVectorEnv:
+    """The batched curvature environment, for ``gymnasium.make_vec``.
+
+    ``gymnasium.make_vec("activetouch/Curvature-v0", n,
+    vectorization_mode="vector_entry_point")`` builds a
+    :class:`~activetouch.envs.vector.PerceptionVectorEnv` of ``n`` episodes.
+    """
+    env, task = _split(options)
+    return PerceptionVectorEnv(CurvatureTask(**task), num_envs, **env)
+
+
+def orientation_vector(num_envs: int, **options: Any) -> PerceptionVectorEnv:
+    """The batched orientation environment (:func:`curvature_vector` for orientation)."""
+    env, task = _split(options)
+    return PerceptionVectorEnv(OrientationTask(**task), num_envs, **env)
+
+
+def register() -> None:
+    """Register :data:`ENV_IDS` with Gymnasium (done on import of :mod:`activetouch.envs`)."""
+    here = __name__
+    entries = (
+        (ENV_IDS[0], "curvature", "curvature_vector"),
+        (ENV_IDS[1], "orientation", "orientation_vector"),
+        (ENV_IDS[2], "contour", None),
+    )
+    for env_id, entry, vector in entries:
+        if env_id in gym.registry:
+            continue
+        gym.register(
+            env_id,
+            entry_point=f"{here}:{entry}",
+            vector_entry_point=None if vector is None else f"{here}:{vector}",
+            disable_env_checker=False,
+        )
