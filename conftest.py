@@ -22,3 +22,10 @@ def _dataset_cache(tmp_path_factory):
         os.environ.pop("ACTIVETOUCH_CACHE", None)
     else:
         os.environ["ACTIVETOUCH_CACHE"] = previous
+
+
+# activetouch.envs needs the optional gym extra; without it its doctests are not collected
+try:
+    import gymnasium  # noqa: F401
+except ImportError:  # pragma: no cover - depends on the install
+    collect_ignore_glob = ["activetouch/envs/*"]
