@@ -29,8 +29,8 @@ SUBPACKAGES = [
 
 
 @pytest.fixture(scope="module")
-def html(tmp_path_factory):
-    """Build the reference once (warnings are errors), return all its HTML as one string."""
+def anchors(tmp_path_factory):
+    """Build the reference once (warnings are errors); the ids of its documented objects."""
     out = tmp_path_factory.mktemp("docs")
     build = subprocess.run(
         [
@@ -53,7 +53,8 @@ def html(tmp_path_factory):
     )
     assert build.returncode == 0, build.stdout + build.stderr
     assert "WARNING" not in build.stderr, build.stderr
-    return "\n".join(p.read_text() for p in (out / "html").rglob("*.html"))
+    pages = (p.read_text() for p in (out / "html").rglob("*.html"))
+    return {a for page in pages for a in re.findall(r'id="(activetouch\.[\w.]+)"', page)}
 
 
 def test_every_module_has_a_page():
@@ -69,9 +70,8 @@ def test_every_module_has_a_page():
 
 
 @pytest.mark.parametrize("name", SUBPACKAGES)
-def test_every_name_in_all_is_documented(name, html):
+def test_every_name_in_all_is_documented(name, anchors):
     package = importlib.import_module(f"activetouch.{name}")
-    anchors = set(re.findall(r'id="(activetouch\.[\w.]+)"', html))
     missing = []
     for public in package.__all__:
         obj = getattr(package, public)

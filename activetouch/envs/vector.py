@@ -37,7 +37,9 @@ class PerceptionVectorEnv(gym.vector.VectorEnv):
     ``gymnasium.vector.SyncVectorEnv`` of single environments with the same
     seeds (``reset(seed=s)`` seeds sub-environment ``i`` with ``s + i``).
     Finished episodes reset on the next step (Gymnasium's ``NEXT_STEP``
-    autoreset: that step's action is ignored, its reward is 0).
+    autoreset: that step's action is ignored, its reward is 0). The infos
+    hold ``taps`` for every episode and, where one ended, ``episode_return``
+    and ``correct`` (with Gymnasium's ``_key`` masks).
 
     Parameters
     ----------
