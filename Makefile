@@ -9,12 +9,12 @@ STAMP := $(VENV)/.installed
 # written against; `make constraints` refreshes it from this venv.
 CONSTRAINTS := constraints.txt
 
-.PHONY: demo test lint slow benchmarks clean constraints
+.PHONY: demo test lint slow benchmarks clean constraints docs
 
 $(STAMP): pyproject.toml $(CONSTRAINTS)
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet "$(TORCH_SPEC)"
-	$(VENV)/bin/pip install --quiet -c $(CONSTRAINTS) -e ".[dev,cluster]"
+	$(VENV)/bin/pip install --quiet -c $(CONSTRAINTS) -e ".[dev,cluster,gym,docs]"
 	touch $(STAMP)
 
 # after upgrading packages in the venv (e.g. pip install -U botorch), record their versions
@@ -34,6 +34,10 @@ test: $(STAMP)
 
 slow: $(STAMP)
 	$(VENV)/bin/python -m pytest -m slow
+
+# the API reference and the tutorials as HTML, in build/docs (ignored); warnings are errors
+docs: $(STAMP)
+	$(VENV)/bin/sphinx-build -W --keep-going -q -b html docs build/docs
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -88,3 +88,10 @@ def real_tactip():
 def beside_shared(monkeypatch):
     """``beside_shared(work)``: chdir to ``work``, where ``../shared`` is the shared folder."""
     return lambda work: run_beside_shared(work, monkeypatch)
+
+
+# activetouch.envs needs the optional gym extra; without it its doctests are not collected
+try:
+    import gymnasium  # noqa: F401
+except ImportError:  # pragma: no cover - depends on the install
+    collect_ignore_glob = ["activetouch/envs/*"]
