@@ -471,6 +471,8 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
         """
         x = self.encode(states)
         n = x.shape[0]
+        if self.hidden_size is None:
+            raise RuntimeError("the model is not fitted: call fit() or load() first")
         hidden = np.empty((n, self.hidden_size))
         quadratic = np.empty(n)
         for start in range(0, n, _BLOCK):

@@ -253,7 +253,7 @@ class ParticleFilter(StateEstimator):
         """
         belief, _ = self._require_reset()
         observation = check_observation(observation)
-        states = self._fixed[1] if self._at_prior else belief.states
+        states = self._fixed[1] if self._at_prior and self._fixed is not None else belief.states
         ll = np.asarray(self.observation_model.log_likelihood(observation, states), dtype=float)
         if ll.shape != (len(belief),):
             raise ValueError(

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 if TYPE_CHECKING:
+    from matplotlib.artist import Artist
     from matplotlib.axes import Axes
     from matplotlib.axis import Axis
     from matplotlib.figure import Figure
@@ -80,9 +81,9 @@ def integer_ticks(axis: Axis) -> None:
     axis.set_major_locator(MaxNLocator(integer=True))
 
 
-def _handles(axes: Iterable[Axes]) -> dict[str, object]:
+def _handles(axes: Iterable[Axes]) -> dict[str, Artist]:
     """The legend handles of ``axes``, one per label, in order of appearance."""
-    handles: dict[str, object] = {}
+    handles: dict[str, Artist] = {}
     for a in axes:
         for h, label in zip(*a.get_legend_handles_labels(), strict=True):
             handles.setdefault(label, h)
