@@ -148,7 +148,7 @@ class ContourEnv(gym.Env):
         return self._observation(), reward - b * abs(delta), False, False, self._info()
 
     def _start_sequence(self, tap: Any) -> None:
-        self._filter.reset()
+        self._filter.reset(self.np_random)  # a grid filter draws nothing from it
         self._absorb(tap)
 
     def _absorb(self, tap: Any) -> None:
