@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -58,7 +58,7 @@ class ContourEnv(gym.Env):
     (['estimate', 'iteration', 'probability', 'taps'], 0)
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 4}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}  # noqa: RUF012 - gymnasium declares it an instance attribute
 
     def __init__(
         self,
@@ -115,7 +115,7 @@ class ContourEnv(gym.Env):
             raise RuntimeError("the episode has ended: call reset()")
         if not self.action_space.contains(action):
             raise ValueError(f"action {action!r} is not in {self.action_space}")
-        view, s = self.view, self._state
+        view, s = self.view, self.agent_state
         a, b, g = view.weights
         reward = -a
         if int(action) == DECIDE or s.step >= view.max_corrections:
@@ -157,7 +157,10 @@ class ContourEnv(gym.Env):
         self._state = self._filter.summary()
 
     def _observation(self) -> dict[str, Any]:
-        s, box = self._state, self.observation_space["estimate"]
+        s, space = self.agent_state, self.observation_space
+        assert isinstance(space, spaces.Dict)
+        box = space["estimate"]
+        assert isinstance(box, spaces.Box)
         return {
             "estimate": np.clip([s.estimate["position"], s.estimate["angle"]], box.low, box.high),
             "probability": np.clip([s.probability["position"], s.probability["angle"]], 0, 1),

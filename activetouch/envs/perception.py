@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -14,6 +14,7 @@ from activetouch.beliefs import AgentState
 from activetouch.envs.actions import DECIDE, MoveSet
 from activetouch.envs.adapter import EstimatorFactory, FocalTaskView
 from activetouch.envs.render import belief_image
+from activetouch.estimators import StateEstimator
 from activetouch.tasks.perception import FocalPerceptionTask
 from activetouch.tasks.reward import bayes_risk_return
 
@@ -48,6 +49,7 @@ def state_space(view: FocalTaskView) -> spaces.Dict:
 def state_observation(state: AgentState, where: str, what: str, space: spaces.Dict) -> dict:
     """An agent state as an observation of :func:`state_space` (clipped into the box)."""
     box = space["estimate"]
+    assert isinstance(box, spaces.Box)
     estimate = np.clip([state.estimate[where], state.estimate[what]], box.low, box.high)
     probability = np.clip([state.probability[where], state.probability[what]], 0.0, 1.0)
     return {"estimate": estimate, "probability": probability, "taps": int(state.step)}
@@ -101,7 +103,7 @@ class PerceptionEnv(gym.Env):
     (True, True)
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 4}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}  # noqa: RUF012 - gymnasium declares it an instance attribute
 
     def __init__(
         self,
@@ -132,7 +134,7 @@ class PerceptionEnv(gym.Env):
             self.observation_space = self._state_space
         else:
             self.observation_space = spaces.Box(-np.inf, np.inf, view.feature_shape, np.float64)
-        self._estimator = None
+        self._estimator: StateEstimator | None = None
         self._state: AgentState | None = None
         self._truth: dict[str, float] = {}
         self._done = True
@@ -145,8 +147,10 @@ class PerceptionEnv(gym.Env):
         return self._state
 
     @property
-    def estimator(self):
+    def estimator(self) -> StateEstimator:
         """This episode's state estimator."""
+        if self._estimator is None:
+            raise RuntimeError("reset the environment first")
         return self._estimator
 
     def action_of(self, action: Move | Any) -> int:
@@ -160,8 +164,8 @@ class PerceptionEnv(gym.Env):
         super().reset(seed=seed)
         rng = self.np_random
         # the order of run_episode: the estimator, then the world, share one generator
-        self._estimator = self.view.estimator()
-        self._estimator.reset(rng)
+        self._estimator = estimator = self.view.estimator()
+        estimator.reset(rng)
         tap = self.view.world.reset(rng)
         self._done = False
         return self._absorb(tap), self._info()
@@ -172,7 +176,7 @@ class PerceptionEnv(gym.Env):
             raise RuntimeError("the episode has ended: call reset()")
         if not self.action_space.contains(action):
             raise ValueError(f"action {action!r} is not in {self.action_space}")
-        view, state = self.view, self._state
+        view, state = self.view, self.agent_state
         where, what = view.where.name, view.what.name
         if int(action) == DECIDE or state.step >= view.max_steps:
             decision = state.estimate[what]
@@ -188,12 +192,12 @@ class PerceptionEnv(gym.Env):
             return self._observation(), -view.c - (0.0 if correct else 1.0), True, False, info
         move = Move({where: self.moves.delta(int(action), state.estimate[where])})
         tap = view.world.act(move)
-        self._estimator.predict(move)
+        self.estimator.predict(move)
         return self._absorb(tap), -view.c, False, False, self._info()
 
     def _absorb(self, tap: Any) -> Any:
-        self._estimator.update(tap)
-        self._state = self._estimator.summary()
+        self.estimator.update(tap)
+        self._state = self.estimator.summary()
         self._truth = dict(self.view.world.true_state)
         self._tap = np.array(tap, dtype=float)
         return self._observation()
@@ -202,11 +206,11 @@ class PerceptionEnv(gym.Env):
         if self.observation == "features":
             return self._tap.copy()
         return state_observation(
-            self._state, self.view.where.name, self.view.what.name, self._state_space
+            self.agent_state, self.view.where.name, self.view.what.name, self._state_space
         )
 
     def _info(self) -> dict[str, Any]:
-        return {"taps": int(self._state.step), "true_state": dict(self._truth)}
+        return {"taps": int(self.agent_state.step), "true_state": dict(self._truth)}
 
     def render(self) -> np.ndarray | None:
         """The belief and the agent state as an RGB array (``render_mode="rgb_array"``)."""
@@ -216,5 +220,5 @@ class PerceptionEnv(gym.Env):
             raise RuntimeError("reset the environment before rendering")
         view = self.view
         return belief_image(
-            self._estimator.belief, self._state, self._truth, view.where.name, view.what.name
+            self.estimator.belief, self._state, self._truth, view.where.name, view.what.name
         )

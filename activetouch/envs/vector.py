@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -15,6 +15,7 @@ from activetouch.envs.actions import DECIDE, MoveSet
 from activetouch.envs.adapter import FocalTaskView
 from activetouch.envs.perception import OBSERVATIONS, state_space
 from activetouch.tasks.perception import FocalPerceptionTask
+from activetouch.tasks.replay import ReplayWorld
 
 try:  # gymnasium >= 1.1 names the autoreset modes
     from gymnasium.vector import AutoresetMode
@@ -60,7 +61,7 @@ class PerceptionVectorEnv(gym.vector.VectorEnv):
     ((3, 2), MultiDiscrete([202 202 202]))
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": _NEXT_STEP}
+    metadata = {"autoreset_mode": _NEXT_STEP}  # noqa: RUF012 - gymnasium declares it an instance attribute
 
     def __init__(
         self,
@@ -76,6 +77,7 @@ class PerceptionVectorEnv(gym.vector.VectorEnv):
                 "the vectorised environment needs the task's histogram filter on replayed "
                 "taps (task.vectorised); use gymnasium.vector.SyncVectorEnv of PerceptionEnv"
             )
+        self._replay: ReplayWorld = view.replay
         if int(num_envs) < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         if observation not in OBSERVATIONS:
@@ -139,7 +141,7 @@ class PerceptionVectorEnv(gym.vector.VectorEnv):
         live = ~self._finished
         decide = live & ((a == DECIDE) | (self._taps >= max_steps))
         move = np.flatnonzero(live & ~decide)
-        correct = self.view.what.values[self._best] == self.view.replay.classes[self._k]
+        correct = self.view.what.values[self._best] == self._replay.classes[self._k]
         rewards[live] = -c
         rewards[decide & ~correct] -= 1.0
         terminated[decide] = True
@@ -147,7 +149,7 @@ class PerceptionVectorEnv(gym.vector.VectorEnv):
         if move.size:
             cells = self.moves.cells(a[move], self._estimate[move, 0])
             delta = self.moves.spacing * cells
-            self._x[move] = self.view.replay.clip(self._x[move] + delta)
+            self._x[move] = self._replay.clip(self._x[move] + delta)
             self._shift(move, cells)
             self._tap_and_update(move)
         if restart.size:
@@ -162,7 +164,7 @@ class PerceptionVectorEnv(gym.vector.VectorEnv):
 
     # -- the batched histogram filter -------------------------------------------------
     def _start(self, idx: np.ndarray) -> None:
-        replay = self.view.replay
+        replay = self._replay
         for i in idx:
             rng = self._rngs[i]
             self._k[i] = rng.integers(replay.classes.size)
@@ -173,7 +175,7 @@ class PerceptionVectorEnv(gym.vector.VectorEnv):
 
     def _tap_and_update(self, idx: np.ndarray) -> None:
         u = np.array([self._rngs[i].random() for i in idx])
-        tap = self.view.replay.lookup(self._k[idx], self._x[idx], u)
+        tap = self._replay.lookup(self._k[idx], self._x[idx], u)
         self._tap[idx] = tap
         self._log[idx] = self._normalised(self._log[idx] + self._table[tap])
         self._taps[idx] += 1
@@ -216,8 +218,9 @@ class PerceptionVectorEnv(gym.vector.VectorEnv):
 
     def _observation(self) -> Any:
         if self.observation == "features":
-            return self.view.replay.features[self._tap].copy()
+            return self._replay.features[self._tap].copy()
         box = self._state_space["estimate"]
+        assert isinstance(box, spaces.Box)
         return {
             "estimate": np.clip(self._estimate, box.low, box.high),
             "probability": np.clip(self._probability, 0.0, 1.0),
