@@ -5,19 +5,75 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import math
 import sys
 import time
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from activetouch import __version__
+from activetouch.errors import ActiveTouchError
+
 TASK_NAMES = ("curvature", "orientation", "contour")
 RIG_OPTIONS = ("robot", "camera", "rig", "train", "time_scale")
+#: Largest decision cost ``--c`` (a tap costing a million errors: the policy never taps).
+MAX_C = 1e6
+#: Defaults of the options that a resumed run takes from its directory instead.
+LEARN_DEFAULTS = {
+    "trials": 100,
+    "init": 36,
+    "samples": 1,
+    "seed": 0,
+    "c": 0.1,
+    "weights": "0.001,0.001,0.001",
+    "estimator": "histogram",
+    "data_seed": 0,
+}
+#: Options a resumed run cannot take (its directory fixes them).
+FIXED_BY_RESUME = (
+    "task",
+    "optimiser",
+    "runs",
+    "evaluate",
+    "option",
+    "out",
+    "online",
+    "threshold_min",
+    "max_steps",
+    *LEARN_DEFAULTS,
+)
 
 
-class CommandError(Exception):
+class CommandError(ActiveTouchError):
     """A user-facing error: printed as one line, exit status 2."""
+
+
+def _integer(low: int, high: int | None = None) -> Callable[[str], int]:
+    """An argparse type: an integer in [low, high]; argparse names the option."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < low or (high is not None and value > high):
+            limit = f">= {low}" if high is None else f"in {low}..{high}"
+            raise argparse.ArgumentTypeError(f"must be an integer {limit}, got {value}")
+        return value
+
+    parse.__name__ = "integer"
+    return parse
+
+
+def _grid_argument(text: str) -> tuple[int, int]:
+    """An argparse type: a ``TxF`` grid of at least 2 x 2 points."""
+    try:
+        return _grid(text)
+    except CommandError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -27,13 +83,16 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive(name: str, value: float, strictly: bool = True) -> None:
-    if not (value > 0 if strictly else value >= 0):
-        raise CommandError(f"{name} must be {'> 0' if strictly else '>= 0'}, got {value}")
+def _positive(name: str, value: float, strictly: bool = True, high: float = math.inf) -> None:
+    if not (value > 0 if strictly else value >= 0) or not value <= high:
+        bound = "" if high == math.inf else f" and <= {high:g}"
+        raise CommandError(f"{name} must be {'> 0' if strictly else '>= 0'}{bound}, got {value}")
 
 
 def _task_arguments(args: argparse.Namespace) -> dict:
     arguments: dict = {"seed": args.data_seed}
+    if args.task == "contour" and "c" in args.given:
+        raise CommandError("--c is the perception tasks' decision cost; contour takes --weights")
     if args.task == "contour":
         try:
             a, b, g = (float(v) for v in args.weights.split(","))
@@ -45,7 +104,9 @@ def _task_arguments(args: argparse.Namespace) -> dict:
             _positive(f"weight {name}", v, strictly=False)
         arguments["weights"] = (a, b, g)
     else:
-        _positive("--c", args.c)
+        if "weights" in args.given:
+            raise CommandError("--weights are the contour task's; use --c for this task")
+        _positive("--c", args.c, high=MAX_C)
         arguments["c"] = args.c
     if args.threshold_min is not None:
         if not 0.0 < args.threshold_min < 1.0:
@@ -75,6 +136,7 @@ def _options(pairs: list[str]) -> dict:
 
 
 def _executor(args: argparse.Namespace):
+    """The executor of ``--scheduler`` or ``--workers``, and how to stop it (normally, at once)."""
     if args.scheduler:
         try:
             from dask.distributed import Client
@@ -86,22 +148,22 @@ def _executor(args: argparse.Namespace):
             raise CommandError(
                 f"cannot reach the Dask scheduler at {args.scheduler}: {exc}"
             ) from exc
-        return client.get_executor(), client.close
-    if args.workers and args.workers > 1:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
+        return client.get_executor(), client.close, client.close
+    if args.workers > 1:
+        from activetouch.search.worker_pool import WorkerPool
 
-        pool = ProcessPoolExecutor(args.workers, mp_context=multiprocessing.get_context("spawn"))
-        return pool, pool.shutdown
-    return None, lambda: None
+        pool = WorkerPool(args.workers)
+        return pool, pool.shutdown, pool.terminate
+    return None, lambda: None, lambda: None
 
 
 def _writable(directory: Path) -> Path:
+    """Create an output directory, or say in one line why it cannot be."""
+    from activetouch.experiments.run_directory import check_output_directory
+
+    check_output_directory(directory)
     try:
         directory.mkdir(parents=True, exist_ok=True)
-        probe = directory / ".activetouch-write-test"
-        probe.write_text("")
-        probe.unlink()
     except OSError as exc:
         raise CommandError(
             f"cannot write to output directory {directory}: {exc.strerror}"
@@ -109,65 +171,85 @@ def _writable(directory: Path) -> Path:
     return directory
 
 
-def _learn(args: argparse.Namespace) -> int:
-    from activetouch.experiments import plots
-    from activetouch.experiments.brute_force import brute_force_optimum
-    from activetouch.experiments.learning import learn, load_config
+def _resumed_run(args: argparse.Namespace) -> tuple:
+    """The task, optimiser and settings of ``--resume DIR``, all from its config.json."""
+    from activetouch.experiments.run_directory import load_config
+    from activetouch.experiments.task_spec import TaskSpec
+
+    given = [f"--{n.replace('_', '-')}" for n in FIXED_BY_RESUME if n in args.given]
+    if given:
+        raise CommandError(
+            f"{', '.join(given)}: fixed by the run being resumed (its config.json); "
+            "give --resume DIR alone, or start a new run with --out"
+        )
+    config = load_config(args.resume)
+    spec = TaskSpec(config["task"], config["task_arguments"])
+    kwargs = {k: config[k] for k in ("trials", "init", "samples", "runs", "seed", "evaluate")}
+    _check_rig_arguments(args, online="online" in spec.arguments, resume=True)
+    print(f"resuming {config['optimiser']} on {config['task']} in {args.resume}", file=sys.stderr)
+    return args.resume, spec, config["optimiser"], config["options"], kwargs
+
+
+def _new_run(args: argparse.Namespace) -> tuple:
+    """The task, optimiser and settings of a new run, checked (nothing is written here)."""
+    from activetouch.experiments.run_directory import check_output_directory
     from activetouch.experiments.task_spec import TaskSpec
     from activetouch.search import OPTIMISERS
 
-    if args.resume is not None:
-        config = load_config(args.resume)
-        out = _writable(args.resume)
-        spec = TaskSpec(config["task"], config["task_arguments"])
-        kwargs = {k: config[k] for k in ("trials", "init", "samples", "runs", "seed", "evaluate")}
-        optimiser, options = config["optimiser"], config["options"]
-        _check_rig_arguments(args, online="online" in spec.arguments, resume=True)
-        print(f"resuming {optimiser} on {config['task']} in {out}", file=sys.stderr)
-    else:
-        if args.task is None or args.optimiser is None:
-            raise CommandError("give TASK and --optimiser, or --resume DIR")
-        if args.optimiser not in OPTIMISERS:
-            raise CommandError(
-                f"unknown optimiser {args.optimiser!r}; choose from {', '.join(OPTIMISERS)}"
-            )
-        _check_rig_arguments(args, online=args.online, resume=False)
-        if args.runs is None:
-            args.runs = 1 if args.online else 10
-        for name in ("trials", "runs", "samples"):
-            if getattr(args, name) < 1:
-                raise CommandError(f"--{name} must be >= 1, got {getattr(args, name)}")
-        if args.optimiser.startswith("bayes") and args.trials < args.init:
-            raise CommandError(f"--trials ({args.trials}) must be at least --init ({args.init})")
-        if args.evaluate is not None and args.evaluate < 1:
-            raise CommandError(f"--evaluate must be >= 1, got {args.evaluate}")
-        out = _writable(args.out or Path("runs") / f"{args.task}-{args.optimiser}")
-        arguments = _task_arguments(args)
-        evaluate = args.evaluate
-        if args.online:
-            from activetouch.experiments.online import ONLINE_EVALUATE, online_arguments
+    if args.task is None or args.optimiser is None:
+        raise CommandError("give TASK and --optimiser, or --resume DIR")
+    if args.optimiser not in OPTIMISERS:
+        raise CommandError(
+            f"unknown optimiser {args.optimiser!r}; choose from {', '.join(OPTIMISERS)}"
+        )
+    bayesian = args.optimiser.startswith("bayes")
+    if "init" in args.given and not bayesian:
+        raise CommandError(
+            f"--init is the initial design of Bayesian optimisation; {args.optimiser} has none"
+        )
+    _check_rig_arguments(args, online=args.online, resume=False)
+    if args.runs is None:
+        args.runs = 1 if args.online else 10
+    if bayesian and args.trials < args.init:
+        raise CommandError(f"--trials ({args.trials}) must be at least --init ({args.init})")
+    out = check_output_directory(args.out or Path("runs") / f"{args.task}-{args.optimiser}")
+    arguments = _task_arguments(args)
+    evaluate = args.evaluate
+    if args.online:
+        from activetouch.experiments.online import ONLINE_EVALUATE, online_arguments
 
-            arguments["online"] = online_arguments(args.task, args.rig, args.robot, args.train)
-            evaluate = ONLINE_EVALUATE if evaluate is None else evaluate
-        spec = TaskSpec(args.task, arguments)
-        kwargs = {
-            "trials": args.trials,
-            "init": args.init,
-            "samples": args.samples,
-            "runs": args.runs,
-            "seed": args.seed,
-            "evaluate": evaluate,
-        }
-        optimiser, options = args.optimiser, _options(args.option)
+        arguments["online"] = online_arguments(args.task, args.rig, args.robot, args.train)
+        evaluate = ONLINE_EVALUATE if evaluate is None else evaluate
+    kwargs = {
+        "trials": args.trials,
+        "init": args.init,
+        "samples": args.samples,
+        "runs": args.runs,
+        "seed": args.seed,
+        "evaluate": evaluate,
+    }
+    return out, TaskSpec(args.task, arguments), args.optimiser, _options(args.option), kwargs
+
+
+def _learn(args: argparse.Namespace) -> int:
+    from activetouch.experiments.learning import learn
+
+    if args.resume is not None:
+        out, spec, optimiser, options, kwargs = _resumed_run(args)
+    else:
+        out, spec, optimiser, options, kwargs = _new_run(args)
     online = "online" in spec.arguments
     if online and args.brute_force:
         raise CommandError("--brute-force needs offline data; it is not run online")
-    executor, close = _executor(args)
+    if args.brute_force:
+        _check_surface_size(args.brute_force, args.bf_samples, "--bf-samples")
+    executor, close, stop = _executor(args)
     results: list = []
     session = contextlib.nullcontext(spec)
     if online:
         from activetouch.experiments.online import online_session
 
+        _quiet_opencv()
         session = online_session(
             spec.name, spec.arguments, out, args.robot, args.camera, args.time_scale
         )
@@ -184,24 +266,47 @@ def _learn(args: argparse.Namespace) -> int:
                 **kwargs,
             )
     except KeyboardInterrupt:
-        if online:
+        stop()
+        if (out / "config.json").is_file():
             print(f"stopped; continue with: activetouch learn --resume {out}", file=sys.stderr)
         raise
-    finally:
-        close()
+    except BaseException:
+        stop()
+        raise
+    close()
+    _learn_outputs(args, spec, optimiser, out, summary, results, kwargs["seed"])
+    return 0
+
+
+def _learn_outputs(
+    args: argparse.Namespace,
+    spec,
+    optimiser: str,
+    out: Path,
+    summary,
+    results: list,
+    seed: int,
+) -> None:
+    """Brute force (if asked), plots and the table of a finished ``learn``."""
+    from activetouch.experiments import plots
+    from activetouch.experiments.brute_force import brute_force_optimum
+    from activetouch.experiments.progress import working
+    from activetouch.experiments.run_directory import write_atomically
+
     task = spec.task
     names = list(task.param_names)
     optimum = None
-    if getattr(args, "brute_force", None):
-        t, f = _grid(args.brute_force)
+    if args.brute_force:
+        t, f = args.brute_force
         lo, hi = task.param_bounds
-        optimum = brute_force_optimum(
-            task,
-            (np.linspace(lo[0], hi[0], t), np.linspace(lo[1], hi[1], f)),
-            args.bf_samples,
-            np.random.default_rng(np.random.SeedSequence([kwargs["seed"], 7])),
-        )
-        (out / "brute_force.json").write_text(json.dumps(optimum.to_dict()))
+        with working(f"brute force ({t} x {f} x {args.bf_samples} episodes)", not args.no_progress):
+            optimum = brute_force_optimum(
+                task,
+                (np.linspace(lo[0], hi[0], t), np.linspace(lo[1], hi[1], f)),
+                args.bf_samples,
+                np.random.default_rng(np.random.SeedSequence([seed, 7])),
+            )
+        write_atomically(out / "brute_force.json", json.dumps(optimum.to_dict()))
     for i, result in enumerate(results):
         plots.convergence(
             result,
@@ -239,7 +344,26 @@ def _learn(args: argparse.Namespace) -> int:
             f"{within} of {len(summary.runs)} runs within 5%"
         )
     print(f"wrote {out / 'summary.json'} and plots", file=sys.stderr)
-    return 0
+
+
+def _check_surface_size(grid: tuple[int, int], samples: int, option: str) -> None:
+    """Refuse a brute-force surface too large to hold in memory, before building anything."""
+    from activetouch.experiments.brute_force import MAX_SURFACE_EPISODES
+
+    episodes = grid[0] * grid[1] * samples
+    if episodes > MAX_SURFACE_EPISODES:
+        raise CommandError(
+            f"a {grid[0]} x {grid[1]} grid with {option} {samples} is {episodes:,} episodes; "
+            f"at most {MAX_SURFACE_EPISODES:,} are run at once (reduce the grid or {option})"
+        )
+
+
+def _quiet_opencv() -> None:
+    """OpenCV's own ``[ WARN ]`` lines off: camera failures come as one-line errors instead."""
+    with contextlib.suppress(ImportError, AttributeError):
+        import cv2
+
+        cv2.setLogLevel(2)  # errors only
 
 
 def _check_rig_arguments(args: argparse.Namespace, online: bool, resume: bool) -> None:
@@ -281,6 +405,7 @@ def _collect(args: argparse.Namespace) -> int:
     if args.time_scale is not None:
         _positive("--time-scale", args.time_scale)
     config = rig_config(args.rig, args.robot)
+    _quiet_opencv()
     with _rig_errors():
         dataset = collect_dataset(
             args.task,
@@ -315,11 +440,12 @@ def _grid(text: str) -> tuple[int, int]:
 def _surface(args: argparse.Namespace) -> int:
     from activetouch.experiments import plots
     from activetouch.experiments.brute_force import brute_force_optimum
+    from activetouch.experiments.progress import working
+    from activetouch.experiments.run_directory import write_atomically
     from activetouch.experiments.task_spec import TaskSpec
 
-    t, f = _grid(args.grid)
-    if args.samples < 1:
-        raise CommandError(f"--samples must be >= 1, got {args.samples}")
+    t, f = args.grid
+    _check_surface_size(args.grid, args.samples, "--samples")
     out = _writable(args.out or Path("runs") / f"{args.task}-surface")
     spec = TaskSpec(args.task, _task_arguments(args))
     task = spec.task
@@ -327,10 +453,12 @@ def _surface(args: argparse.Namespace) -> int:
     grid = (np.linspace(lo[0], hi[0], t), np.linspace(lo[1], hi[1], f))
     rng = np.random.default_rng(args.seed)
     start = time.perf_counter()
-    bf = brute_force_optimum(task, grid, args.samples, rng, refine=args.refine)
+    with working(f"surface ({t} x {f} x {args.samples} episodes)", not args.no_progress):
+        bf = brute_force_optimum(task, grid, args.samples, rng, refine=args.refine)
     seconds = time.perf_counter() - start
-    (out / "brute_force.json").write_text(
-        json.dumps({**bf.to_dict(), "task": repr(task), "seconds": seconds})
+    write_atomically(
+        out / "brute_force.json",
+        json.dumps({**bf.to_dict(), "task": repr(task), "seconds": seconds}),
     )
     names = tuple(task.param_names)
     plots.surface(
@@ -427,7 +555,7 @@ def _benchmark(args: argparse.Namespace) -> int:
 
     checkpoint = None
     if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
+        _writable(args.out)
         checkpoint = args.out / "appendix_a_runs.jsonl"
     results = run_study(cases, args.runs, budget, args.jobs, report, args.bo_runs, checkpoint)
     print(tables_markdown(summarise(results)))
@@ -445,9 +573,19 @@ def build_parser() -> argparse.ArgumentParser:
             "(Bayesian filters + parameterised policies + direct policy search)."
         ),
     )
+    parser.add_argument("--version", action="version", version=f"activetouch {__version__}")
+    debug = argparse.ArgumentParser(add_help=False)
+    debug.add_argument(
+        "--debug",
+        action="store_true",
+        default=argparse.SUPPRESS,
+        help="show the full traceback of an error",
+    )
+    parser.add_argument("--debug", action="store_true", help="show the full traceback of an error")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     demo = sub.add_parser(
         "demo",
+        parents=[debug],
         help="the main job: learn the curvature policy with BO-UCB and compare with brute force",
         description=(
             "Build (or load cached) simulated curvature data, find the brute-force optimum of "
@@ -457,7 +595,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     demo.add_argument("--out", type=Path, default=Path("runs/demo"), help="where plots go")
-    demo.add_argument("--seed", type=int, default=0, help="random seed")
+    demo.add_argument("--seed", type=_integer(0), default=0, help="random seed")
     demo.add_argument("--no-progress", action="store_true", help="no progress bars")
     demo.set_defaults(handler=_demo)
 
@@ -465,13 +603,12 @@ def build_parser() -> argparse.ArgumentParser:
     task_options.add_argument(
         "--c",
         type=float,
-        default=0.1,
-        help="cost of one tap against one error (curvature, orientation)",
+        help="cost of one tap against one error (curvature, orientation; default 0.1)",
     )
     task_options.add_argument(
         "--weights",
-        default="0.001,0.001,0.001",
-        help="a,b,g weights of taps, active path and tracking error (contour)",
+        help="a,b,g weights of taps, active path and tracking error (contour; "
+        "default 0.001,0.001,0.001)",
     )
     task_options.add_argument(
         "--threshold-min",
@@ -480,15 +617,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     task_options.add_argument(
         "--estimator",
-        default="histogram",
         choices=("histogram", "particle"),
-        help="the agent's Bayesian filter",
+        help="the agent's Bayesian filter (default histogram)",
     )
     task_options.add_argument(
-        "--data-seed", type=int, default=0, help="seed of the simulated TacTip data"
+        "--data-seed", type=_integer(0), help="seed of the simulated TacTip data (default 0)"
     )
     task_options.add_argument(
-        "--max-steps", type=int, help="taps after which an episode must decide (default 50)"
+        "--max-steps", type=_integer(1), help="taps after which an episode must decide (default 50)"
     )
 
     rig_options = argparse.ArgumentParser(add_help=False)
@@ -509,7 +645,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     collect = sub.add_parser(
         "collect",
-        parents=[rig_options],
+        parents=[rig_options, debug],
         help="collect a task's taps on a rig into a dataset (resumable)",
         description=(
             "Run a task's tap protocol on a rig and save the taps as a .npz dataset. Each tap "
@@ -538,13 +674,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     learn = sub.add_parser(
         "learn",
-        parents=[task_options, rig_options],
+        parents=[task_options, rig_options, debug],
         help="learn a policy's parameters by direct policy search",
         description=(
             "Run direct policy search on a task (curvature, orientation or contour) with any "
             "optimiser, --runs times. Writes one trial log per run, summary.json (each run's "
             "recommended parameters and their return estimated on fresh episodes) and plots to "
-            "--out. A killed run continues with --resume DIR. With --online, every episode "
+            "--out. A killed run continues with --resume DIR (alone: the directory's "
+            "config.json fixes the task, optimiser and settings); one process at a time may "
+            "run in a directory. With --online, every episode "
             "runs on a rig (--robot, --camera, --rig), the agent fitted on --train taps."
         ),
     )
@@ -553,13 +691,21 @@ def build_parser() -> argparse.ArgumentParser:
         "--optimiser",
         help="e.g. bayes-ucb, bayes-ei, bayes-pi, xnes, snes, ce, reinforce, xges2, sges2, cmaes",
     )
-    learn.add_argument("--trials", type=int, default=100, help="trials per run (BO: incl. --init)")
-    learn.add_argument("--init", type=int, default=36, help="initial design of BO (6 x 6 = 36)")
-    learn.add_argument("--samples", type=int, default=1, help="episodes averaged per trial")
-    learn.add_argument("--runs", type=int, help="independent runs (10; 1 with --online)")
-    learn.add_argument("--seed", type=int, default=0, help="seed of everything")
     learn.add_argument(
-        "--evaluate", type=int, help="fresh episodes per recommendation (20000 or 100; 10 online)"
+        "--trials", type=_integer(1), help="trials per run (BO: incl. --init; default 100)"
+    )
+    learn.add_argument(
+        "--init", type=_integer(2), help="initial design of BO only (default 6 x 6 = 36)"
+    )
+    learn.add_argument(
+        "--samples", type=_integer(1), help="episodes averaged per trial (default 1)"
+    )
+    learn.add_argument("--runs", type=_integer(1), help="independent runs (10; 1 with --online)")
+    learn.add_argument("--seed", type=_integer(0), help="seed of everything (default 0)")
+    learn.add_argument(
+        "--evaluate",
+        type=_integer(1),
+        help="fresh episodes per recommendation (20000 or 100; 10 online)",
     )
     learn.add_argument("--online", action="store_true", help="run the episodes on a rig")
     learn.add_argument("--train", type=Path, help="training taps of an online run (.npz)")
@@ -570,7 +716,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="optimiser option, e.g. kappa=2.5 (repeatable)",
     )
     parallel = learn.add_mutually_exclusive_group()
-    parallel.add_argument("--workers", type=int, default=1, help="local worker processes")
+    parallel.add_argument(
+        "--workers", type=_integer(1), default=1, help="local worker processes (runs in parallel)"
+    )
     parallel.add_argument(
         "--scheduler", metavar="ADDR", help="Dask scheduler address, e.g. tcp://127.0.0.1:8786"
     )
@@ -579,35 +727,50 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument(
         "--brute-force",
         metavar="TxF",
+        type=_grid_argument,
         help="also compute the brute-force optimum on a TxF grid, for the plots",
     )
-    learn.add_argument("--bf-samples", type=int, default=200, help="episodes per brute-force cell")
+    learn.add_argument(
+        "--bf-samples", type=_integer(1), default=200, help="episodes per brute-force cell"
+    )
     learn.add_argument("--no-progress", action="store_true", help="no progress bars")
     learn.set_defaults(handler=_learn)
 
     surface = sub.add_parser(
         "surface",
-        parents=[task_options],
+        parents=[task_options, debug],
         help="the brute-force objective surface of a task",
         description="Mean return over a grid of policy parameters (figures 4.2 and 4.13).",
     )
     surface.add_argument("task", choices=TASK_NAMES, help="the learning problem")
-    surface.add_argument("--grid", default="20x40", help="grid size, thresholds x second parameter")
-    surface.add_argument("--samples", type=int, default=100, help="episodes per grid point")
-    surface.add_argument("--refine", type=int, default=8, help="best cells re-evaluated afresh")
+    surface.add_argument(
+        "--grid",
+        type=_grid_argument,
+        default=(20, 40),
+        help="grid size TxF, thresholds x second parameter (default 20x40)",
+    )
+    surface.add_argument("--samples", type=_integer(1), default=100, help="episodes per grid point")
+    surface.add_argument(
+        "--refine", type=_integer(1), default=8, help="best cells re-evaluated afresh"
+    )
     surface.add_argument(
         "--noise",
         action="store_true",
         help="also plot returns averaged over 1/10/100 episodes (figure 4.4)",
     )
-    surface.add_argument("--seed", type=int, default=0, help="random seed")
+    surface.add_argument("--seed", type=_integer(0), default=0, help="random seed")
     surface.add_argument("--out", type=Path, help="output directory (default runs/TASK-surface)")
+    surface.add_argument("--no-progress", action="store_true", help="no progress display")
     surface.set_defaults(handler=_surface)
 
     sim_abb = sub.add_parser(
-        "sim-abb", help="serve a simulated ABB controller (RAPID socket protocol) until Ctrl-C"
+        "sim-abb",
+        parents=[debug],
+        help="serve a simulated ABB controller (RAPID socket protocol) until Ctrl-C",
     )
-    sim_abb.add_argument("--port", type=int, default=5000, help="port (0 picks a free one)")
+    sim_abb.add_argument(
+        "--port", type=_integer(0, 65535), default=5000, help="port (0 picks a free one)"
+    )
     sim_abb.add_argument("--host", default="127.0.0.1", help="address to bind (loopback)")
     sim_abb.add_argument(
         "--time-scale",
@@ -619,6 +782,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser(
         "benchmark",
+        parents=[debug],
         help="compare the optimisers on the appendix A benchmarks (tables A.2-A.6)",
         description=(
             "Run every optimiser on the paraboloid, Branin-Hoo and Ackley benchmarks (and the "
@@ -654,24 +818,64 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``activetouch`` command; returns the exit status."""
+    """Entry point of the ``activetouch`` command; returns the exit status.
+
+    The project's own errors (:class:`~activetouch.errors.ActiveTouchError`)
+    and operating-system errors are printed as one line (exit status 2);
+    anything else is a bug and keeps its traceback. ``--debug`` shows the
+    traceback of every error.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "handler", None) is None:
         parser.print_help()
         return 2
+    _note_given_options(args)
     start = time.perf_counter()
     try:
-        status = args.handler(args)
-    except (CommandError, ValueError, OSError) as exc:
-        print(f"activetouch {args.command}: error: {exc}", file=sys.stderr)
+        with _one_line_warnings(args.command):
+            status = args.handler(args)
+    except (ActiveTouchError, OSError) as exc:
+        if args.debug:
+            raise
+        print(f"activetouch {args.command}: error: {_message(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        if args.debug:
+            raise
         print(f"activetouch {args.command}: interrupted", file=sys.stderr)
         return 130
     if args.command in ("demo", "learn", "surface", "collect"):
         print(f"finished in {time.perf_counter() - start:.1f} s", file=sys.stderr)
     return status
+
+
+def _note_given_options(args: argparse.Namespace) -> None:
+    """Record which learning options were given (``args.given``), then fill their defaults."""
+    args.given = {n for n in FIXED_BY_RESUME if getattr(args, n, None) not in (None, False)}
+    for name, value in LEARN_DEFAULTS.items():
+        if hasattr(args, name) and getattr(args, name) is None:
+            setattr(args, name, value)
+
+
+def _message(exc: BaseException) -> str:
+    """One line: an OS error by its file and reason, not its ``[Errno N]`` form."""
+    if isinstance(exc, OSError) and exc.strerror and not isinstance(exc, ActiveTouchError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        return f"{where}{exc.strerror}"
+    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+
+
+@contextlib.contextmanager
+def _one_line_warnings(command: str) -> Iterator[None]:
+    """Library warnings as ``activetouch CMD: warning: ...``, without a source line."""
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        print(f"activetouch {command}: warning: {message}", file=file or sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        yield
 
 
 if __name__ == "__main__":

@@ -12,13 +12,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from activetouch.errors import ActiveTouchError
+
 FORMAT_VERSION = 1
 """Version of the ``.npz`` layout written by :meth:`TapDataset.save`."""
 
 _TAPS, _META, _LABEL = "taps", "metadata", "label__"
 
 
-class DatasetError(ValueError):
+class DatasetError(ActiveTouchError, ValueError):
     """A dataset file or array is missing, corrupt, or not what was expected."""
 
 
@@ -155,6 +157,7 @@ class TapDataset:
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"no tap dataset at {path}")
+        _check_npz(path)
         try:
             with np.load(path, allow_pickle=False) as z:
                 names = set(z.files)
@@ -238,3 +241,17 @@ class TapDataset:
             f"TapDataset({len(self)} taps x {self.frames} frames x {self.pins} pins, "
             f"labels={sorted(self.labels)})"
         )
+
+
+def _check_npz(path: Path) -> None:
+    """Refuse a file that is not a ``.npz`` archive, saying what it looks like instead."""
+    with open(path, "rb") as fh:
+        head = fh.read(128)
+    if head.startswith(b"PK"):
+        return
+    if head.startswith(b"MATLAB") or head.startswith(b"\x89HDF"):
+        raise DatasetError(
+            f"{path} is a MATLAB file, not a tap dataset (.npz): import it with "
+            "TapDataset.from_mat and save it as .npz"
+        )
+    raise DatasetError(f"{path} is not a tap dataset: not a .npz archive")

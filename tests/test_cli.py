@@ -15,7 +15,7 @@ from activetouch.cli import main
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run_cli(*args, timeout=300):
+def run_cli(*args, timeout=300, cwd=None):
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1"}
     return subprocess.run(
         [sys.executable, "-m", "activetouch.cli", *args],
@@ -23,7 +23,7 @@ def run_cli(*args, timeout=300):
         text=True,
         env=env,
         timeout=timeout,
-        cwd=ROOT,
+        cwd=cwd or ROOT,
     )
 
 
@@ -57,12 +57,14 @@ def without_wall_time(path: Path) -> dict:
         ),
     ],
 )
-def test_bad_arguments_give_one_line_and_no_traceback(args, message):
-    result = run_cli(*args)
+def test_bad_arguments_give_one_line_and_no_traceback(args, message, tmp_path):
+    result = run_cli(*args, cwd=tmp_path)
     assert result.returncode != 0
     assert message in result.stderr
     assert "Traceback" not in result.stderr
     assert len([line for line in result.stderr.splitlines() if "error" in line]) == 1
+    # before: kernel=rbf left runs/curvature-bayes-ucb/config.json (in the repository root)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_help_explains_the_commands():

@@ -7,6 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from activetouch.errors import ConfigurationError
+
+#: Most episodes of one surface (grid cells x samples): their draws take about 1 GiB.
+MAX_SURFACE_EPISODES = 2_000_000
+
 
 @dataclass(frozen=True)
 class BruteForce:
@@ -124,6 +129,11 @@ def brute_force_optimum(
         raise ValueError("the grid needs two non-empty 1-D axes")
     if samples < 1 or refine < 1:
         raise ValueError("samples and refine must be >= 1")
+    if a.size * b.size * samples > MAX_SURFACE_EPISODES:
+        raise ConfigurationError(
+            f"a {a.size} x {b.size} grid of {samples} episodes each is "
+            f"{a.size * b.size * samples:,} episodes; at most {MAX_SURFACE_EPISODES:,} at once"
+        )
     cells = np.stack(np.meshgrid(a, b, indexing="ij"), axis=-1).reshape(-1, 2)
     r = grid_returns(task, cells, samples, rng)
     mean = r.mean(axis=1).reshape(a.size, b.size)

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from activetouch.data import TapDataset
+from activetouch.errors import ConfigurationError
 from activetouch.experiments.rig_setup import devices, open_rig
 from activetouch.hardware.collect_checkpoint import (
     CollectionCheckpoint,
@@ -42,11 +43,11 @@ def parse_values(text: str | None) -> np.ndarray | None:
         else:
             values = np.array([float(v) for v in text.split(",")])
     except ValueError:
-        raise ValueError(
+        raise ConfigurationError(
             f"expected numbers a,b,c or a range start:stop:step (step > 0), got {text!r}"
         ) from None
     if values.size == 0 or not np.all(np.isfinite(values)):
-        raise ValueError(f"expected finite numbers, got {text!r}")
+        raise ConfigurationError(f"expected finite numbers, got {text!r}")
     return values
 
 
@@ -112,13 +113,16 @@ def collect_dataset(
         pins, pins lost per tap.
     """
     if part not in PARTS:
-        raise ValueError(f"part must be one of {', '.join(PARTS)}, got {part!r}")
+        raise ConfigurationError(f"part must be one of {', '.join(PARTS)}, got {part!r}")
     out = Path(out)
     if out.exists():
         raise FileExistsError(f"{out} exists; collect into a new file (nothing was moved)")
     address, source = devices(config, robot, camera)
     bench = config.bench(task)
-    protocol = bench.protocol(positions, classes)
+    try:
+        protocol = bench.protocol(positions, classes)
+    except ValueError as exc:
+        raise ConfigurationError(str(exc)) from None
     identity = {
         "task": task,
         "part": part,
@@ -128,7 +132,10 @@ def collect_dataset(
     }
     config.robot.check_sites(protocol.poses(), protocol.depth, protocol.clearance)
     checkpoint = CollectionCheckpoint(partial_path(out), identity)
-    reference = checkpoint.read_extra().get("reference_pins") if checkpoint.exists() else None
+    reference = None
+    if checkpoint.exists():  # every kept tap must be readable before the arm moves
+        checkpoint.check()
+        reference = checkpoint.read_extra().get("reference_pins")
     try:
         with open_rig(
             config,

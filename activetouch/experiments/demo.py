@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -12,6 +11,8 @@ import numpy as np
 from activetouch.experiments import plots
 from activetouch.experiments.brute_force import brute_force_optimum
 from activetouch.experiments.learning import learn
+from activetouch.experiments.progress import working
+from activetouch.experiments.run_directory import check_output_directory
 from activetouch.experiments.task_spec import TaskSpec
 
 DEMO_FILES = ("config.json", "summary.json", "run-00.jsonl")
@@ -34,7 +35,7 @@ def run_demo(
         The figures printed: optimum, recommendation, their returns, the
         ratio and whether the learned policy is within 5% of the optimum.
     """
-    out = Path(out)
+    out = check_output_directory(out)
     out.mkdir(parents=True, exist_ok=True)
     for name in DEMO_FILES:  # a demo always learns afresh
         (out / name).unlink(missing_ok=True)
@@ -47,7 +48,8 @@ def run_demo(
 
     t0 = time.perf_counter()
     grid = (np.linspace(0.05, 0.95, 19), np.linspace(-38.0, -2.0, 19))
-    optimum = brute_force_optimum(task, grid, 400, rng, refine=10, refine_samples=10_000)
+    with working("brute-force surface (19 x 19 x 400 episodes)", progress):
+        optimum = brute_force_optimum(task, grid, 400, rng, refine=10, refine_samples=10_000)
     echo(
         f"brute-force surface ({grid[0].size} x {grid[1].size} x 400 episodes): "
         f"{time.perf_counter() - t0:.1f} s"

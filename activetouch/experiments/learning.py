@@ -5,16 +5,25 @@ from __future__ import annotations
 import json
 import os
 import time
-from concurrent.futures import Executor
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Executor, wait
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from activetouch.errors import ConfigurationError
 from activetouch.experiments.brute_force import grid_returns
+from activetouch.experiments.progress import RunsProgress
+from activetouch.experiments.run_directory import RunDirectory, load_config
 from activetouch.experiments.task_spec import TaskSpec
 from activetouch.search import Bounds, SearchResult, make_optimiser, optimise
+from activetouch.search.loop import log_header
+from activetouch.search.trial_log import TrialLog
+
+__all__ = ["LearnSummary", "RunResult", "learn", "learning_config", "load_config"]
 
 SUMMARY_VERSION = 1
 
@@ -122,8 +131,13 @@ def learn(
     ``learn`` again with the same arguments on the same directory resumes
     each run where its log ends (an interrupted run loses nothing and
     repeats nothing), so the summary equals an uninterrupted one's except
-    for wall times. With an ``executor``, the runs themselves go to its
-    workers, one run per job; each run's numbers depend only on the seed
+    for wall times. Everything is checked before anything is written (the
+    task, the optimiser and its options, then every existing log): a call
+    that fails leaves the directory as it was. The directory is held by one
+    process at a time (:class:`~activetouch.experiments.run_directory.RunDirectory`);
+    another call on it meanwhile raises
+    :class:`~activetouch.errors.RunDirectoryBusy`. With an ``executor``, the
+    runs themselves go to its workers, one run per job; each run's numbers depend only on the seed
     and the run index, so the summary is the same whichever executor (or
     none) computes it.
 
@@ -150,11 +164,16 @@ def learn(
         Fresh episodes to estimate each recommendation's return (default:
         20,000 for the vectorised tasks, 100 otherwise).
     executor : concurrent.futures.Executor, optional
-        Runs the runs in parallel (a process pool, or a Dask client's executor).
+        Runs the runs in parallel (a process pool, or a Dask client's
+        executor). If the call is interrupted (Ctrl-C) or fails, work not
+        started is cancelled, and an executor with a ``terminate()`` method
+        (:class:`~activetouch.search.worker_pool.WorkerPool`) is stopped
+        before the directory is released.
     options : dict, optional
         Extra optimiser options (e.g. ``{"kappa": 2.0}``).
     progress : bool
-        A progress bar per run (only for runs in this process).
+        One bar over all trials of all runs ("run 2/3", overall ETA); with
+        an executor, trials are counted from the runs' logs.
     results : list, optional
         If given, each run's :class:`~activetouch.search.SearchResult` is
         appended (for plotting).
@@ -169,12 +188,65 @@ def learn(
     ([3, 3], (2, 2))
     """
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    if int(trials) < 1 or int(runs) < 1 or int(samples) < 1:
-        raise ValueError("trials, runs and samples must be >= 1")
-    make_optimiser(optimiser, Bounds(*spec.task.param_bounds), rng=0)  # a bad name fails here
-    if optimiser.startswith("bayes") and int(trials) < int(init):
-        raise ValueError(f"trials ({trials}) must be at least the initial design ({init})")
+    config = learning_config(spec, optimiser, trials, init, samples, runs, seed, evaluate, options)
+    with RunDirectory(out).hold(config):
+        logs = {r: out / f"run-{r:02d}.jsonl" for r in range(config["runs"])}
+        complete = _check_logs(spec, config, logs)
+        task = spec.task
+        summary = LearnSummary(config, repr(task), list(task.param_names))
+        summary.runs = [r for r in _summarised(out, config) if complete.get(r.run)]
+        todo = [r for r in range(config["runs"]) if r not in {s.run for s in summary.runs}]
+        bar = RunsProgress(config["runs"], config["trials"], enabled=progress)
+        try:
+            for r in summary.runs:
+                bar.trials(r.run, r.trials)
+            for run in _runs(spec, config, out, todo, executor, bar, logs):
+                summary.runs = sorted([*summary.runs, run], key=lambda s: s.run)
+                summary.save(out / "summary.json")
+        finally:
+            bar.close()
+        if results is not None:
+            results.extend(_replay(spec, config, out, r) for r in range(config["runs"]))
+    return summary
+
+
+def learning_config(
+    spec: TaskSpec,
+    optimiser: str,
+    trials: int = 100,
+    init: int = 36,
+    samples: int = 1,
+    runs: int = 10,
+    seed: int = 0,
+    evaluate: int | None = None,
+    options: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The configuration of a learning run, checked in full before anything is written.
+
+    Builds the task and the optimiser of run 0 with its options, so a bad
+    optimiser name, option or value fails here with
+    :class:`~activetouch.errors.ConfigurationError`.
+
+    Examples
+    --------
+    >>> spec = TaskSpec("curvature", {"c": 0.1})
+    >>> learning_config(spec, "xnes", options={"nonsense": 1})  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    activetouch.errors.ConfigurationError: bad options for optimiser 'xnes': ...
+    """
+    for name, value, low in (("trials", trials, 1), ("runs", runs, 1), ("samples", samples, 1)):
+        _check_count(name, value, low)
+    _check_count("seed", seed, 0)
+    if evaluate is not None:
+        _check_count("evaluate", evaluate, 1)
+    bayesian = optimiser.startswith("bayes")
+    if bayesian:
+        _check_count("init", init, 2)
+        if int(trials) < int(init):
+            raise ConfigurationError(
+                f"trials ({trials}) must be at least the initial design ({init})"
+            )
     config = {
         "task": spec.name,
         "task_arguments": spec.arguments,
@@ -187,20 +259,82 @@ def learn(
         "evaluate": evaluate,
         "options": options or {},
     }
-    _check_config(out / "config.json", config)
-    task = spec.task
-    summary = LearnSummary(config, repr(task), list(task.param_names))
-    jobs = [(spec, config, out, r) for r in range(int(runs))]
+    try:
+        json.dumps(config, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise ConfigurationError(f"the configuration cannot be recorded as JSON: {exc}") from None
+    try:
+        task = spec.task
+    except (ValueError, TypeError) as exc:
+        raise ConfigurationError(f"task {spec.name!r}: {exc}") from None
+    try:
+        _optimiser(spec, config, 0)
+    except (ValueError, TypeError) as exc:
+        message = str(exc)
+        if config["options"] and not any(k in message for k in config["options"]):
+            message += f" (options {json.dumps(config['options'])})"
+        raise ConfigurationError(message) from None
+    del task
+    return config
+
+
+def _check_count(name: str, value: Any, low: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise ConfigurationError(f"{name} must be an integer >= {low}, got {value!r}")
+
+
+def _check_logs(spec: TaskSpec, config: dict[str, Any], logs: dict[int, Path]) -> dict[int, bool]:
+    """Whether each run's log is complete; every log is checked before any is written."""
+    complete = {}
+    for run, path in logs.items():
+        optimiser = _optimiser(spec, config, run)
+        header = log_header(spec, optimiser, _seed(config["seed"], run, 1), config["samples"])
+        complete[run] = TrialLog(path).check(header) >= config["trials"]
+    return complete
+
+
+def _summarised(out: Path, config: dict[str, Any]) -> list[RunResult]:
+    """The runs an earlier call finished and recorded in ``summary.json`` (same config)."""
+    try:
+        data = json.loads((out / "summary.json").read_text())
+        if data.get("config") != config:
+            return []
+        return [RunResult(**r) for r in data["runs"]]
+    except (OSError, ValueError, KeyError, TypeError):
+        return []  # rewritten from the logs
+
+
+def _runs(
+    spec: TaskSpec,
+    config: dict[str, Any],
+    out: Path,
+    todo: list[int],
+    executor: Executor | None,
+    bar: RunsProgress,
+    logs: dict[int, Path],
+) -> Iterator[RunResult]:
+    """Run the runs ``todo``, in this process or on the executor, as they finish."""
     if executor is None:
-        done = (_run(*job, progress=progress) for job in jobs)
-    else:
-        done = (f.result() for f in [executor.submit(_run, *job) for job in jobs])
-    for run in done:
-        summary.runs.append(run)
-        summary.save(out / "summary.json")
-    if results is not None:
-        results.extend(_replay(spec, config, out, r) for r in range(int(runs)))
-    return summary
+        for r in todo:
+            bar.start(r)
+            yield _run(spec, config, out, r, bar=bar)
+        return
+    futures = {executor.submit(_run, spec, config, out, r): r for r in todo}
+    pending = set(futures)
+    try:
+        while pending:
+            done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            bar.watch_logs({futures[f]: logs[futures[f]] for f in pending})
+            for future in sorted(done, key=futures.get):
+                run = future.result()
+                bar.trials(run.run, run.trials)
+                yield run
+            bar.runs_done(len(futures) - len(pending))
+    finally:
+        running = [f for f in pending if not f.cancel()]
+        terminate = getattr(executor, "terminate", None)
+        if running and callable(terminate):
+            terminate()  # stop the workers' logs before the directory is let go
 
 
 def _optimiser(spec: TaskSpec, config: dict[str, Any], run: int):
@@ -211,7 +345,9 @@ def _optimiser(spec: TaskSpec, config: dict[str, Any], run: int):
     return make_optimiser(config["optimiser"], bounds, rng=_seed(config["seed"], run, 0), **options)
 
 
-def _search(spec, config, out: Path, run: int, progress: bool = False) -> SearchResult:
+def _search(
+    spec, config, out: Path, run: int, on_trial: Callable[[int], None] | None = None
+) -> SearchResult:
     return optimise(
         spec,
         _optimiser(spec, config, run),
@@ -219,7 +355,7 @@ def _search(spec, config, out: Path, run: int, progress: bool = False) -> Search
         config["samples"],
         log=out / f"run-{run:02d}.jsonl",
         seed=_seed(config["seed"], run, 1),
-        progress=progress,
+        on_trial=on_trial,
     )
 
 
@@ -228,15 +364,23 @@ def _replay(spec, config, out: Path, run: int) -> SearchResult:
     return _search(spec, config, out, run)
 
 
-def _run(spec: TaskSpec, config: dict[str, Any], out: Path, run: int, progress: bool = False):
+def _run(
+    spec: TaskSpec,
+    config: dict[str, Any],
+    out: Path,
+    run: int,
+    bar: RunsProgress | None = None,
+) -> RunResult:
     """One learning run (the unit of work of a parallel ``learn``)."""
     _one_torch_thread_in_workers()
     start = time.perf_counter()
-    result = _search(spec, config, out, run, progress)
+    result = _search(spec, config, out, run, None if bar is None else partial(bar.trials, run))
     task = spec.task
     n_eval = config["evaluate"] or (20_000 if getattr(task, "vectorised", False) else 100)
     rec = result.recommendation
     rng = np.random.default_rng(_seed(config["seed"], run, 2))
+    if bar is not None:
+        bar.stage(f"evaluating on {n_eval:,} fresh episodes")
     fresh = grid_returns(task, rec[None, :], n_eval, rng)[0]
     return RunResult(
         run,
@@ -257,28 +401,3 @@ def _one_torch_thread_in_workers() -> None:
 
     if multiprocessing.parent_process() is not None and "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(1)
-
-
-def _check_config(path: Path, config: dict[str, Any]) -> None:
-    """Record the configuration of a directory, or refuse one that was made by another."""
-    text = json.dumps(config, indent=2, sort_keys=True)
-    if path.is_file():
-        previous = json.loads(path.read_text())
-        if previous != json.loads(text):
-            changed = sorted(
-                k for k in set(previous) | set(config) if previous.get(k) != config.get(k)
-            )
-            raise ValueError(
-                f"{path.parent} holds a run with a different configuration "
-                f"(differs in {', '.join(changed)}); use a new --out directory or --resume it"
-            )
-        return
-    path.write_text(text)
-
-
-def load_config(directory: str | os.PathLike) -> dict[str, Any]:
-    """The configuration a learning directory was started with (for ``--resume``)."""
-    path = Path(directory) / "config.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{directory} has no config.json: it is not a learning run")
-    return json.loads(path.read_text())

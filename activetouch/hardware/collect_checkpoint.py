@@ -156,13 +156,34 @@ class CollectionCheckpoint:
         """All saved taps, ``(n, frames, pins, 2)``, and the pins each lost (None: not reported)."""
         taps, lost = [], []
         for i in range(self.done()):
-            try:
-                with np.load(self._site(i), allow_pickle=False) as z:
-                    taps.append(z["tap"])
-                    lost.append(int(z["lost_pins"]))
-            except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
-                raise CheckpointError(f"{self._site(i)} is unreadable: {exc}") from None
+            tap, n = self._read_site(i)
+            taps.append(tap)
+            lost.append(n)
         return np.stack(taps), [None if n < 0 else n for n in lost]
+
+    def check(self) -> int:
+        """Read every saved tap (:class:`CheckpointError` for a damaged one); the taps done.
+
+        Called before a continued collection moves the arm, so a damaged
+        checkpoint stops it before the first move, not after the last.
+        """
+        self.read_extra()
+        done = self.done()
+        shapes = {self._read_site(i)[0].shape for i in range(done)}
+        if len(shapes) > 1:
+            raise CheckpointError(f"{self.directory} holds taps of different shapes: damaged")
+        return done
+
+    def _read_site(self, index: int) -> tuple[np.ndarray, int]:
+        path = self._site(index)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                return np.asarray(z["tap"], dtype=float), int(z["lost_pins"])
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError):
+            raise CheckpointError(
+                f"{path} is damaged (not a tap saved by this collection); delete it and the "
+                "same command retakes that tap"
+            ) from None
 
     def remove(self) -> None:
         """Delete the checkpoint (once the dataset is safely written)."""

@@ -23,6 +23,7 @@ from urllib.parse import urlsplit
 import numpy as np
 from numpy.typing import ArrayLike
 
+from activetouch.errors import ActiveTouchError
 from activetouch.hardware.abb_protocol import DEFAULT_PORT
 from activetouch.hardware.frame_processing import FrameProcessor
 from activetouch.hardware.pin_detection import PinDetector
@@ -34,7 +35,7 @@ SIM = "sim"
 """The robot address and camera source of the simulated rig."""
 
 
-class RigConfigError(ValueError):
+class RigConfigError(ActiveTouchError, ValueError):
     """A rig file, robot address or camera source that is missing, malformed or unsafe."""
 
 

@@ -9,10 +9,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from activetouch.errors import ActiveTouchError
+
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 
 
-class UnsafeMoveError(ValueError):
+class UnsafeMoveError(ActiveTouchError, ValueError):
     """A move or speed was refused before anything was sent to the robot."""
 
 

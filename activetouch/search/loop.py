@@ -8,7 +8,7 @@ import multiprocessing
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
@@ -152,6 +152,7 @@ def optimise(
     log: str | os.PathLike[str] | None = None,
     seed: int = 0,
     progress: bool = False,
+    on_trial: Callable[[int], None] | None = None,
 ) -> SearchResult:
     """Run ``trials`` ask/tell trials of ``optimiser`` on ``objective``.
 
@@ -178,13 +179,18 @@ def optimise(
         then be picklable. Default: in this process.
     log : path, optional
         Append-only JSON-lines trial log. If it exists and was written by the
-        same configuration (optimiser, initial state, seed, samples), the run
-        resumes after its last complete trial: the result equals an
-        uninterrupted run's.
+        same configuration (objective, optimiser, initial state, seed,
+        samples), the run resumes after its last complete trial: the result
+        equals an uninterrupted run's. A log of another configuration raises
+        :class:`~activetouch.search.trial_log.TrialLogError`.
     seed : int
         Seed of the episodes' random streams (>= 0).
     progress : bool
         Show a progress bar (tqdm).
+    on_trial : callable, optional
+        ``on_trial(done)`` with the number of trials done: once after the log
+        is read (trials resumed), then after every trial (for a caller's
+        own progress display).
 
     Returns
     -------
@@ -210,18 +216,14 @@ def optimise(
     bar = None
     try:
         if trial_log is not None:
-            header = {
-                "optimiser": optimiser.config,
-                "initial_state": _digest(optimiser.state_dict()),
-                "seed": seed,
-                "samples": samples,
-                "objective": repr(objective)[:300],
-            }
+            header = log_header(objective, optimiser, seed, samples)
             history = trial_log.open(header)[:trials]
             if history:
                 optimiser.load_state_dict(history[-1]["state"])
         workers = _workers(executor) if executor is not None else 1
         bar = _progress(trials, len(history)) if progress else None
+        if on_trial is not None:
+            on_trial(len(history))
         for t in range(len(history), trials):
             t0 = time.perf_counter()
             thetas = optimiser.ask()
@@ -245,6 +247,8 @@ def optimise(
             history.append(record)
             if bar is not None:
                 bar.update(1)
+            if on_trial is not None:
+                on_trial(t + 1)
     finally:
         if trial_log is not None:
             trial_log.close()
@@ -307,6 +311,25 @@ def _result(
         seed=seed,
         samples=samples,
     )
+
+
+def log_header(objective: Objective, optimiser: Optimiser, seed: int, samples: int) -> dict:
+    """The trial-log header of a run: what must match for a log to be continued.
+
+    Examples
+    --------
+    >>> from activetouch.search import XNES, benchmark
+    >>> f = benchmark("paraboloid")
+    >>> sorted(log_header(f, XNES(f.bounds, rng=0), seed=0, samples=1))
+    ['initial_state', 'objective', 'optimiser', 'samples', 'seed']
+    """
+    return {
+        "optimiser": optimiser.config,
+        "initial_state": _digest(optimiser.state_dict()),
+        "seed": seed,
+        "samples": samples,
+        "objective": repr(objective)[:300],
+    }
 
 
 def _digest(state: dict[str, Any]) -> str:

@@ -4,19 +4,25 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import warnings
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
+from activetouch.errors import ActiveTouchError
+
 LOG_FORMAT = "activetouch.search.trial-log"
 LOG_VERSION = 1
 #: Header fields that must match for a log to be continued.
-IDENTITY = ("format", "version", "optimiser", "initial_state", "seed", "samples")
+IDENTITY = ("format", "version", "optimiser", "initial_state", "seed", "samples", "objective")
+#: Identity fields that older logs may lack: checked only when both headers have them.
+OPTIONAL_IDENTITY = ("objective",)
 _RECORD_KEYS = ("trial", "thetas", "returns", "state")
 
 
-class TrialLogError(ValueError):
+class TrialLogError(ActiveTouchError, ValueError):
     """A trial log that cannot be continued: corrupt, out of sequence or of another run."""
 
 
@@ -28,7 +34,8 @@ class TrialLog:
     """An append-only JSON-lines file: a header line, then one line per trial.
 
     The header identifies the run (optimiser configuration and initial
-    state, seed, samples per candidate); each trial line holds the trial
+    state, seed, samples per candidate, and the objective's description:
+    a log is never continued on another objective); each trial line holds the trial
     index, candidates, per-sample returns, seeds, timing and the optimiser's
     state after ``tell``. Lines are written whole and flushed, so a crash
     can only leave the *last* line incomplete: :meth:`open` warns about such
@@ -126,6 +133,20 @@ class TrialLog:
             stacklevel=4,
         )
 
+    def check(self, header: dict[str, Any]) -> int:
+        """How many trials the log holds, if ``header`` may continue it; writes nothing.
+
+        Raises :class:`TrialLogError` as :meth:`open` would (an incomplete
+        last line is not an error: :meth:`open` sets it aside).
+        """
+        header = {"format": LOG_FORMAT, "version": LOG_VERSION, **header}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", TrialLogWarning)
+            old, records, _ = self.read()
+        if old is not None:
+            _check_same_run(self.path, old, header)
+        return len(records)
+
     def open(self, header: dict[str, Any]) -> list[dict[str, Any]]:
         """Start the log, or continue it if its header matches ``header``.
 
@@ -186,18 +207,60 @@ class TrialLog:
 
 
 def _check_same_run(path: Path, old: dict[str, Any], new: dict[str, Any]) -> None:
-    diffs = [key for key in IDENTITY if old.get(key) != new.get(key)]
+    diffs = [
+        key
+        for key in IDENTITY
+        if not (key in OPTIONAL_IDENTITY and (key not in old or key not in new))
+        and _comparable(old.get(key)) != _comparable(new.get(key))
+    ]
     if diffs:
-        detail = "; ".join(
-            f"{key}: log has {_short(old.get(key))}, this run has {_short(new.get(key))}"
-            for key in diffs
+        detail = config_differences(
+            {k: _comparable(old.get(k)) for k in diffs},
+            {k: _comparable(new.get(k)) for k in diffs},
+            names=("log", "this run"),
         )
         raise TrialLogError(
             f"{path} was written by a different run configuration ({detail}); "
-            "use a new log file, or the optimiser, seed and samples of that run"
+            "use a new log file, or the objective, optimiser, seed and samples of that run"
         )
 
 
-def _short(value: Any, limit: int = 160) -> str:
-    text = json.dumps(value, sort_keys=True)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+def _comparable(value: Any) -> Any:
+    """A header value without memory addresses (``<function f at 0x7f..>`` differs per process)."""
+    return re.sub(r" at 0x[0-9a-fA-F]+", "", value) if isinstance(value, str) else value
+
+
+def config_differences(
+    old: Mapping[str, Any],
+    new: Mapping[str, Any],
+    limit: int = 40,
+    names: tuple[str, str] = ("directory", "given"),
+) -> str:
+    """The keys in which two configurations differ, with short values (nested keys dotted).
+
+    Examples
+    --------
+    >>> config_differences({"seed": 0, "options": {"kappa": 2}}, {"seed": 0, "options": {}})
+    'options.kappa (directory: 2, given: absent)'
+    """
+
+    def short(value: Any) -> str:
+        text = "absent" if value is _ABSENT else json.dumps(value, sort_keys=True)
+        return text if len(text) <= limit else text[: limit - 3] + "..."
+
+    parts = []
+    for key, a, b in _differences(old, new, ""):
+        parts.append(f"{key} ({names[0]}: {short(a)}, {names[1]}: {short(b)})")
+    return "; ".join(parts)
+
+
+_ABSENT = object()
+
+
+def _differences(old: Mapping, new: Mapping, prefix: str) -> Iterator[tuple[str, Any, Any]]:
+    for key in [*old, *(k for k in new if k not in old)]:
+        a, b = old.get(key, _ABSENT), new.get(key, _ABSENT)
+        if isinstance(a, Mapping) and isinstance(b, Mapping):
+            yield from _differences(a, b, f"{prefix}{key}.")
+        elif a != b:
+            yield f"{prefix}{key}", a, b

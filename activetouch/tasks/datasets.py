@@ -11,6 +11,7 @@ from typing import NamedTuple
 import numpy as np
 
 from activetouch.data import FORMAT_VERSION, DatasetError, TapDataset
+from activetouch.errors import CacheError
 from activetouch.hardware.collect import Protocol, collect, curvature_protocol, orientation_protocol
 from activetouch.hardware.robot import WorkspaceLimits
 from activetouch.hardware.sim import Cylinder, Disk, Scene, SimulatedRobot, SimulatedTacTip
@@ -84,7 +85,13 @@ def _cached(name: str, key: dict, build, directory: Path) -> TapDataset:
         except DatasetError:
             path.unlink()  # a corrupt cache entry is rebuilt, never trusted
     ds = build()
-    ds.save(path)
+    try:
+        ds.save(path)
+    except OSError as exc:
+        raise CacheError(
+            f"cannot write the dataset cache {directory}: {exc.strerror or exc}; "
+            "set ACTIVETOUCH_CACHE to a writable directory"
+        ) from None
     return ds
 
 

@@ -11,6 +11,9 @@ class NoisyBowl:
         self.noise = noise
         self.batch_calls = 0
 
+    def __repr__(self):  # a trial log resumes only on the objective that wrote it
+        return f"NoisyBowl(centre={self.centre.tolist()}, noise={self.noise})"
+
     def __call__(self, theta, rng):
         d = theta - self.centre
         return -(d[0] * d[0] + d[1] * d[1]) + self.noise * rng.standard_normal()
@@ -29,6 +32,9 @@ class ScalarBowl:
     def __init__(self, centre=(0.3, -0.2), noise=0.1):
         self._f = NoisyBowl(centre, noise)
 
+    def __repr__(self):
+        return repr(self._f)
+
     def __call__(self, theta, rng):
         return self._f(theta, rng)
 
@@ -38,6 +44,9 @@ class FailAfter:
 
     def __init__(self, objective, calls):
         self.objective, self.calls = objective, calls
+
+    def __repr__(self):  # the same objective, as far as a trial log is concerned
+        return repr(self.objective)
 
     def __call__(self, theta, rng):
         if self.calls <= 0:

@@ -140,7 +140,7 @@ def test_a_log_of_another_configuration_is_refused(tmp_path, change, field):
     optimise(NoisyBowl(), XNES(BOX, rng=0), trials=3, log=log)
     before = log.read_bytes()
     kwargs = {"optimiser": XNES(BOX, rng=0), "trials": 5, "log": log, **change}
-    with pytest.raises(TrialLogError, match=rf"different run configuration \({field}: log has"):
+    with pytest.raises(TrialLogError, match=rf"different run configuration \({field}\b"):
         optimise(NoisyBowl(), **kwargs)
     assert log.read_bytes() == before
 
