@@ -250,6 +250,7 @@ def _learn(args: argparse.Namespace) -> int:
         from activetouch.experiments.online import online_session
 
         _quiet_opencv()
+        _writable(out)  # the session records its devices there before learn() takes it
         session = online_session(
             spec.name, spec.arguments, out, args.robot, args.camera, args.time_scale
         )
