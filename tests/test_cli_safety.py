@@ -4,6 +4,7 @@ The processes here are real; waits poll for a condition (up to a generous
 deadline) and never assume how fast the machine is.
 """
 
+import contextlib
 import json
 import os
 import signal
@@ -114,10 +115,10 @@ def running(tmp_path):
         return proc
 
     yield run
-    for proc in procs:
-        if proc.poll() is None:
+    for proc in procs:  # the whole group: orphaned workers would hold the pipes open
+        with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
-        proc.communicate()
+        proc.communicate(timeout=120)
 
 
 def test_a_second_resume_while_the_first_runs_is_refused_in_one_line(tmp_path, running):
