@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from activetouch.errors import ConfigurationError
 from activetouch.search.bounds import Bounds
 from activetouch.search.optimiser import Optimiser, RNGLike
 
@@ -32,7 +33,7 @@ OPTIMISERS: tuple[str, ...] = tuple(_REGISTRY)
 def optimiser_class(name: str) -> type[Optimiser]:
     """The class behind a registered name."""
     if name not in _REGISTRY:
-        raise ValueError(f"unknown optimiser {name!r}; choose from {', '.join(OPTIMISERS)}")
+        raise ConfigurationError(f"unknown optimiser {name!r}; choose from {', '.join(OPTIMISERS)}")
     module, cls, _ = _REGISTRY[name]
     return getattr(importlib.import_module(f"activetouch.search.{module}"), cls)
 
@@ -53,8 +54,10 @@ def make_optimiser(name: str, bounds: Bounds, rng: RNGLike = None, **options: An
     fixed = _REGISTRY[name][2]
     clash = set(fixed) & set(options)
     if clash:
-        raise ValueError(f"optimiser {name!r} fixes {', '.join(sorted(clash))}; do not pass it")
+        raise ConfigurationError(
+            f"optimiser {name!r} fixes {', '.join(sorted(clash))}; do not pass it"
+        )
     try:
         return cls(bounds, rng=rng, **fixed, **options)
     except TypeError as exc:
-        raise ValueError(f"bad options for optimiser {name!r}: {exc}") from exc
+        raise ConfigurationError(f"bad options for optimiser {name!r}: {exc}") from exc

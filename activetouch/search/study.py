@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from activetouch.errors import ConfigurationError
 from activetouch.search.benchmarks import Noisy, benchmark
 from activetouch.search.loop import optimise
 from activetouch.search.registry import OPTIMISERS, make_optimiser
@@ -152,7 +153,9 @@ def default_cases(
     """Every optimiser on every function noise-free, and on the noisy paraboloid."""
     for name in optimisers:
         if name not in OPTIMISERS:
-            raise ValueError(f"unknown optimiser {name!r}; choose from {', '.join(OPTIMISERS)}")
+            raise ConfigurationError(
+                f"unknown optimiser {name!r}; choose from {', '.join(OPTIMISERS)}"
+            )
     cases = [Case(o, f) for o in optimisers for f in functions]
     if "paraboloid" in functions:
         cases += [Case(o, "paraboloid", float(sd)) for o in optimisers for sd in noise if sd > 0]
