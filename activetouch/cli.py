@@ -449,7 +449,10 @@ def _surface(args: argparse.Namespace) -> int:
     _check_surface_size(args.grid, args.samples, "--samples")
     out = _writable(args.out or Path("runs") / f"{args.task}-surface")
     spec = TaskSpec(args.task, _task_arguments(args))
-    task = spec.task
+    try:
+        task = spec.task
+    except (ValueError, TypeError) as exc:  # the task's own checks of its arguments
+        raise CommandError(f"task {spec.name}: {exc}") from None
     lo, hi = task.param_bounds
     grid = (np.linspace(lo[0], hi[0], t), np.linspace(lo[1], hi[1], f))
     rng = np.random.default_rng(args.seed)
