@@ -38,8 +38,23 @@ def _variable_from_dict(d: Mapping[str, Any]) -> DiscreteVariable | ContinuousVa
     return ContinuousVariable(d["name"], d["low"], d["high"], d["resolution"], d["periodic"])
 
 
-_BLOCK = 512
-"""Rows per block of the hidden-layer evaluation: 512 x 50 activations are 200 kB."""
+_SERIAL_GEMM = 65536 * 4
+"""OpenBLAS runs a matrix product on one thread when ``m n k`` is at most this."""
+
+_SERIAL_GEMV = 2304 * 4
+"""... and a matrix-vector product when ``m n`` is below this (OpenBLAS 0.3's defaults)."""
+
+
+def _block_rows(width: int, depth: int) -> int:
+    """Rows per block so that ``(rows, depth) @ (depth, width)`` runs on one BLAS thread.
+
+    Blocks this small keep every product of the likelihood on one thread
+    whatever ``OPENBLAS_NUM_THREADS`` says: its values then do not depend on
+    the thread setting (a two-thread product rounds differently), and no
+    thread is woken for a product of microseconds, which on busy cores costs
+    ten times the product (docs/benchmarks.md).
+    """
+    return max(8, min(_SERIAL_GEMM // (width * depth), (_SERIAL_GEMV - 1) // width))
 
 
 class PreparedStates(Mapping):
@@ -469,20 +484,29 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
 
         Each row's values do not depend on the blocking (row ``i`` of a
         product is computed from row ``i`` alone), so the result equals the
-        unblocked one bit for bit; blocks keep the ``(block, H)`` activations
-        in cache for large ``n``.
+        unblocked one-thread evaluation bit for bit; the blocks are sized by
+        :func:`_block_rows`, so it is the same whatever the BLAS thread setting.
         """
         x = self.encode(states)
-        n = x.shape[0]
-        hidden = np.empty((n, self.hidden_size))
+        n, width = x.shape[0], self.hidden_size
+        rows = _block_rows(width, max(width, x.shape[1]))
+        hidden = np.empty((n, width))
         quadratic = np.empty(n)
-        for start in range(0, n, _BLOCK):
-            h = hidden[start : start + _BLOCK]
-            np.matmul(x[start : start + _BLOCK], self._w1, out=h)
+        for start in range(0, n, rows):
+            h = hidden[start : start + rows]
+            np.matmul(x[start : start + rows], self._w1, out=h)
             h += self._b1
             np.tanh(h, out=h)
-            quadratic[start : start + _BLOCK] = np.einsum("ij,ij->i", h @ self._gram, h)
+            quadratic[start : start + rows] = np.einsum("ij,ij->i", h @ self._gram, h)
         return hidden, quadratic
+
+    def _linear_term(self, hidden: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``hidden @ v`` in one-thread blocks (see :func:`_block_rows`)."""
+        rows = _block_rows(hidden.shape[1], 1)
+        out = np.empty(hidden.shape[0])
+        for start in range(0, hidden.shape[0], rows):
+            np.matmul(hidden[start : start + rows], v, out=out[start : start + rows])
+        return out
 
     def log_likelihood(self, observation: Any, states: Any = None) -> np.ndarray:
         """Gaussian log density of one observation under each of ``n`` states, shape ``(n,)``.
@@ -511,7 +535,7 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
             h, quadratic = states.hidden, states.quadratic
         else:
             h, quadratic = self._hidden_and_quadratic(states)
-        sq = quadratic + 2 * (h @ (self._w2t @ c)) + c @ c
+        sq = quadratic + 2 * self._linear_term(h, self._w2t @ c) + c @ c
         # The expansion can dip a few ulps below zero when the fit is near perfect.
         return -0.5 * np.maximum(sq, 0.0) / self.variance + self._log_norm
 

@@ -1,4 +1,5 @@
 import json
+import os
 import subprocess
 import sys
 
@@ -286,7 +287,7 @@ def test_drives_a_particle_filter_and_a_kalman_filter(model, tmp_path):
 
 
 def test_blocked_and_prepared_evaluation_equal_the_plain_expansion_bit_for_bit(model):
-    states = random_states(1300, 4)  # more than one block of rows
+    states = random_states(1300, 4)  # many blocks of rows
     z = truth(random_states(1, 5))[0]
     h = np.tanh(model.encode(states) @ model._w1 + model._b1)
     c = model._b2 - (z - model._weights["output_mid"]) / model._weights["output_half"]
@@ -296,6 +297,26 @@ def test_blocked_and_prepared_evaluation_equal_the_plain_expansion_bit_for_bit(m
     prepared = model.prepare(states)
     assert set(prepared) == {"object", "position"} and prepared.hidden.shape == (1300, 16)
     np.testing.assert_array_equal(model.log_likelihood(z, prepared), plain)
+
+
+def test_the_likelihood_is_the_same_whatever_the_blas_thread_setting(model, tmp_path):
+    model.save(tmp_path / "m.pt")
+    code = (
+        "import sys, numpy as np\n"
+        "from activetouch.estimators import NeuralGaussianLikelihood\n"
+        f"m = NeuralGaussianLikelihood.load({str(tmp_path / 'm.pt')!r})\n"
+        "rng = np.random.default_rng(0)\n"
+        "s = {'object': rng.integers(1, 4, 3000).astype(float),\n"
+        "     'position': rng.uniform(-5, 5, 3000)}\n"
+        "sys.stdout.write(m.log_likelihood(np.full(6, 50.0), s).tobytes().hex())\n"
+    )
+    out = []
+    for threads in ("1", "2"):
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": threads}
+        run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+        assert run.returncode == 0, run.stderr
+        out.append(run.stdout)
+    assert out[0] == out[1] and len(out[0]) == 3000 * 16
 
 
 def test_prepared_states_belong_to_the_weights_they_were_made_with(model, tmp_path):
