@@ -39,6 +39,10 @@ class Move(Action):
     delta : mapping of str to float
         Displacement per state variable in task units (mm for positions,
         degrees for angles). Variables not named do not move.
+    restart : bool
+        The estimator starts again from its prior after this move instead
+        of predicting it (a new sequence of observations, as after a contour
+        follower's prediction step).
 
     Examples
     --------
@@ -47,9 +51,11 @@ class Move(Action):
     """
 
     delta: Mapping[str, float]
+    restart: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "delta", _frozen_floats(self.delta, "move"))
+        object.__setattr__(self, "restart", bool(self.restart))
 
     def get(self, name: str) -> float:
         """Displacement along ``name`` (0 when the move does not name it)."""

@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-TASK_NAMES = ("curvature", "orientation", "contour")
 RIG_OPTIONS = ("robot", "camera", "rig", "train", "time_scale")
 
 
@@ -32,9 +31,38 @@ def _positive(name: str, value: float, strictly: bool = True) -> None:
         raise CommandError(f"{name} must be {'> 0' if strictly else '>= 0'}, got {value}")
 
 
+class _TaskChoices(tuple):
+    """The registered task names, which also admit a user's ``module:DEFINITION``."""
+
+    def __contains__(self, name: object) -> bool:
+        from activetouch.tasks.registry import task_definition
+
+        if tuple.__contains__(self, name):
+            return True
+        if not isinstance(name, str) or ":" not in name:
+            return False
+        try:
+            task_definition(name)
+        except ValueError as exc:
+            print(f"activetouch: {exc}", file=sys.stderr)  # argparse then names the choices
+            return False
+        return True
+
+
+def _task_names(bench: bool = False) -> tuple[str, ...]:
+    """The registered tasks (those with a rig bench only, if ``bench``)."""
+    from activetouch.tasks.registry import task_definitions
+
+    names = (d.name for d in task_definitions() if d.bench is not None or not bench)
+    return _TaskChoices(names)
+
+
 def _task_arguments(args: argparse.Namespace) -> dict:
+    from activetouch.tasks.registry import task_definition
+
+    definition = task_definition(args.task)
     arguments: dict = {"seed": args.data_seed}
-    if args.task == "contour":
+    if definition.cost == "weights":
         try:
             a, b, g = (float(v) for v in args.weights.split(","))
         except ValueError:
@@ -50,7 +78,7 @@ def _task_arguments(args: argparse.Namespace) -> dict:
     if args.threshold_min is not None:
         if not 0.0 < args.threshold_min < 1.0:
             raise CommandError(f"--threshold-min must be in (0, 1), got {args.threshold_min}")
-        high = 0.95 if args.task == "contour" else 0.999
+        high = definition.threshold_high
         arguments["threshold_bounds"] = (args.threshold_min, high)
     if args.estimator != "histogram":
         arguments["estimator"] = args.estimator
@@ -114,7 +142,7 @@ def _learn(args: argparse.Namespace) -> int:
     from activetouch.experiments.brute_force import brute_force_optimum
     from activetouch.experiments.learning import learn, load_config
     from activetouch.experiments.task_spec import TaskSpec
-    from activetouch.search import OPTIMISERS
+    from activetouch.search.registry import check_optimiser_name
 
     if args.resume is not None:
         config = load_config(args.resume)
@@ -127,10 +155,10 @@ def _learn(args: argparse.Namespace) -> int:
     else:
         if args.task is None or args.optimiser is None:
             raise CommandError("give TASK and --optimiser, or --resume DIR")
-        if args.optimiser not in OPTIMISERS:
-            raise CommandError(
-                f"unknown optimiser {args.optimiser!r}; choose from {', '.join(OPTIMISERS)}"
-            )
+        try:
+            check_optimiser_name(args.optimiser)
+        except ValueError as exc:
+            raise CommandError(str(exc)) from None
         _check_rig_arguments(args, online=args.online, resume=False)
         if args.runs is None:
             args.runs = 1 if args.online else 10
@@ -341,7 +369,9 @@ def _surface(args: argparse.Namespace) -> int:
         mark=bf.theta,
         title=f"{spec.name}: mean return over {args.samples} episodes",
     )
-    if args.noise and args.task != "contour":
+    from activetouch.tasks.perception import FocalPerceptionTask
+
+    if args.noise and isinstance(task, FocalPerceptionTask):
         plots.noise_levels(
             task, float(bf.theta[0]), np.linspace(lo[1], hi[1], 81), out / "noise-levels.png", rng
         )
@@ -517,7 +547,7 @@ def build_parser() -> argparse.ArgumentParser:
             "The arm returns to its safe pose on exit."
         ),
     )
-    collect.add_argument("task", choices=("curvature", "orientation"), help="whose protocol")
+    collect.add_argument("task", choices=_task_names(bench=True), help="whose protocol")
     collect.add_argument("--out", type=Path, required=True, help="the dataset to write (.npz)")
     collect.add_argument(
         "--positions",
@@ -548,10 +578,10 @@ def build_parser() -> argparse.ArgumentParser:
             "runs on a rig (--robot, --camera, --rig), the agent fitted on --train taps."
         ),
     )
-    learn.add_argument("task", nargs="?", choices=TASK_NAMES, help="the learning problem")
+    learn.add_argument("task", nargs="?", choices=_task_names(), help="the learning problem")
     learn.add_argument(
         "--optimiser",
-        help="e.g. bayes-ucb, bayes-ei, bayes-pi, xnes, snes, ce, reinforce, xges2, sges2, cmaes",
+        help="a registered optimiser (e.g. bayes-ucb, bayes-ei, xnes, snes, cmaes) or module:Class",
     )
     learn.add_argument("--trials", type=int, default=100, help="trials per run (BO: incl. --init)")
     learn.add_argument("--init", type=int, default=36, help="initial design of BO (6 x 6 = 36)")
@@ -591,7 +621,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="the brute-force objective surface of a task",
         description="Mean return over a grid of policy parameters (figures 4.2 and 4.13).",
     )
-    surface.add_argument("task", choices=TASK_NAMES, help="the learning problem")
+    surface.add_argument("task", choices=_task_names(), help="the learning problem")
     surface.add_argument("--grid", default="20x40", help="grid size, thresholds x second parameter")
     surface.add_argument("--samples", type=int, default=100, help="episodes per grid point")
     surface.add_argument("--refine", type=int, default=8, help="best cells re-evaluated afresh")

@@ -21,6 +21,7 @@ from activetouch.estimators.base import (
     MotionModel,
     ObservationModel,
     StateEstimator,
+    check_generator,
     check_observation,
     check_training_set,
 )
@@ -53,6 +54,7 @@ __all__ = [
     "ParticleFilter",
     "StateEstimator",
     "Translation",
+    "check_generator",
     "check_observation",
     "check_training_set",
     "fit_likelihood_scale",

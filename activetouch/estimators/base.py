@@ -125,17 +125,42 @@ class MotionModel(ABC):
         raise NotImplementedError(f"{type(self).__name__} is not an additive Gaussian transition")
 
 
+def check_generator(rng: Any, who: str) -> np.random.Generator:
+    """Return ``rng`` if it is a ``numpy.random.Generator``, else raise ``TypeError``."""
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(
+            f"{who}.reset needs the episode's numpy.random.Generator: call reset(rng), "
+            f"got {type(rng).__name__}"
+        )
+    return rng
+
+
 class StateEstimator(ABC):
     """A recursive Bayesian filter that turns moves and observations into an agent state.
 
     The documented way to add an estimator is to subclass this and implement
     :meth:`reset`, :meth:`predict`, :meth:`update`, :attr:`belief` and
     :meth:`summary` (dissertation Figure 3.3, "state estimator").
+
+    The reset contract, the same for every estimator:
+
+    - ``reset(rng)`` starts an episode and takes the episode's
+      ``numpy.random.Generator`` (anything else is a ``TypeError``, see
+      :func:`check_generator`); :func:`~activetouch.tasks.run_episode` calls
+      it before the first update of every episode.
+    - An estimator that draws (particles) keeps ``rng`` as its only source
+      of randomness and raises ``RuntimeError`` if used before a reset; a
+      deterministic one ignores ``rng`` and is at its prior once built.
+    - A reset discards everything before it: after ``reset`` the summary's
+      step count is 0, and the same predicts and updates after resets with
+      equally seeded generators give identical beliefs.
+
+    :func:`activetouch.testing.check_state_estimator` checks these rules.
     """
 
     @abstractmethod
-    def reset(self, rng: np.random.Generator | None = None) -> None:
-        """Return to the prior belief (start of an episode)."""
+    def reset(self, rng: np.random.Generator) -> None:
+        """Return to the prior belief at the start of an episode (see the reset contract)."""
 
     @abstractmethod
     def predict(self, action: Move) -> None:

@@ -9,7 +9,12 @@ import numpy as np
 
 from activetouch.actions import Move
 from activetouch.beliefs import AgentState, GridAxis, GridBelief
-from activetouch.estimators.base import MotionModel, ObservationModel, StateEstimator
+from activetouch.estimators.base import (
+    MotionModel,
+    ObservationModel,
+    StateEstimator,
+    check_generator,
+)
 from activetouch.estimators.translation import Translation
 
 
@@ -62,7 +67,8 @@ class HistogramFilter(StateEstimator):
         self._belief = GridBelief(self.axes)
         self._steps = 0
 
-    def reset(self, rng: np.random.Generator | None = None) -> None:
+    def reset(self, rng: np.random.Generator) -> None:
+        check_generator(rng, type(self).__name__)
         self._belief = GridBelief(self.axes)
         self._steps = 0
 

@@ -11,7 +11,12 @@ import numpy as np
 from activetouch.actions import Move
 from activetouch.beliefs import AgentState, GaussianBelief, StateSpace
 from activetouch.beliefs.mixed_belief import normalise_log_weights
-from activetouch.estimators.base import MotionModel, StateEstimator, check_observation
+from activetouch.estimators.base import (
+    MotionModel,
+    StateEstimator,
+    check_generator,
+    check_observation,
+)
 from activetouch.estimators.gaussian_mean import GaussianMeanLikelihood
 
 if TYPE_CHECKING:
@@ -130,7 +135,7 @@ class KalmanFilter(StateEstimator):
             sigma_points = MerweScaledSigmaPoints(d, alpha=1.0, beta=2.0, kappa=max(3.0 - d, 0.0))
         self._points = sigma_points
         self._periodic = [j for j, v in enumerate(self._continuous) if v.periodic]
-        self.reset()
+        self._restart()
 
     def _prior(
         self,
@@ -230,8 +235,12 @@ class KalmanFilter(StateEstimator):
             d[..., j] = self._continuous[j].difference(a[..., j], b[..., j])
         return d
 
-    def reset(self, rng: np.random.Generator | None = None) -> None:
+    def reset(self, rng: np.random.Generator) -> None:
         """Return every filter to the prior and the hypotheses to equal probability."""
+        check_generator(rng, type(self).__name__)
+        self._restart()
+
+    def _restart(self) -> None:
         probe = self.observation_model.mean_observation(self._states(self._x0[0], 0))
         self._dim_z = dim_z = probe.shape[1]
         noise = np.broadcast_to(self.observation_model.noise_variance, (dim_z,)).astype(float)

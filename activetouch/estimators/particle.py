@@ -13,6 +13,7 @@ from activetouch.estimators.base import (
     MotionModel,
     ObservationModel,
     StateEstimator,
+    check_generator,
     check_observation,
 )
 from activetouch.estimators.resampling import METHODS, resample
@@ -152,14 +153,9 @@ class ParticleFilter(StateEstimator):
         self._respawned = np.zeros(0, dtype=bool)
         self._steps = 0
 
-    def reset(self, rng: np.random.Generator | None = None) -> None:
+    def reset(self, rng: np.random.Generator) -> None:
         """Draw the prior particles (equally weighted) from ``rng``, which the filter keeps."""
-        if not isinstance(rng, np.random.Generator):
-            raise TypeError(
-                "a particle filter draws its particles from a numpy.random.Generator: "
-                f"call reset(rng), got {type(rng).__name__}"
-            )
-        self._rng = rng
+        self._rng = check_generator(rng, type(self).__name__)
         self._belief = ParticleBelief(self.space, self.prior(self.initial_particles, rng))
         if len(self._belief) != self.initial_particles:
             raise ValueError(

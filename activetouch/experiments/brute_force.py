@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from activetouch.tasks.task import Task
+
 
 @dataclass(frozen=True)
 class BruteForce:
@@ -81,8 +83,12 @@ class BruteForce:
 
 
 def grid_returns(task, thetas: np.ndarray, samples: int, rng: np.random.Generator) -> np.ndarray:
-    """Returns of ``samples`` episodes for each row of ``thetas``, shape (n, samples)."""
-    if hasattr(task, "returns"):
+    """Returns of ``samples`` episodes for each row of ``thetas``, shape (n, samples).
+
+    A :class:`~activetouch.tasks.task.Task` runs them through ``returns``
+    (vectorised where it has a fast path); any other objective one call each.
+    """
+    if isinstance(task, Task):
         flat = task.returns(np.repeat(thetas, samples, axis=0), rng)
         return np.asarray(flat).reshape(len(thetas), samples)
     return np.array([[task.objective(t, rng) for _ in range(samples)] for t in thetas])

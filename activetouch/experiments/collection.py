@@ -18,6 +18,7 @@ from activetouch.hardware.collect_checkpoint import (
     protocol_digest,
 )
 from activetouch.hardware.rig import RigConfig
+from activetouch.tasks.registry import task_definition
 
 PARTS = ("train", "test")
 """What a collection is for; the simulated tip's noise seed differs between them."""
@@ -117,7 +118,7 @@ def collect_dataset(
     if out.exists():
         raise FileExistsError(f"{out} exists; collect into a new file (nothing was moved)")
     address, source = devices(config, robot, camera)
-    bench = config.bench(task)
+    bench = config.bench(task_definition(task).bench or task)
     protocol = bench.protocol(positions, classes)
     identity = {
         "task": task,

@@ -15,6 +15,7 @@ import numpy as np
 from activetouch.experiments.brute_force import grid_returns
 from activetouch.experiments.task_spec import TaskSpec
 from activetouch.search import Bounds, SearchResult, make_optimiser, optimise
+from activetouch.tasks.task import Task
 
 SUMMARY_VERSION = 1
 
@@ -234,7 +235,7 @@ def _run(spec: TaskSpec, config: dict[str, Any], out: Path, run: int, progress: 
     start = time.perf_counter()
     result = _search(spec, config, out, run, progress)
     task = spec.task
-    n_eval = config["evaluate"] or (20_000 if getattr(task, "vectorised", False) else 100)
+    n_eval = config["evaluate"] or (20_000 if isinstance(task, Task) and task.vectorised else 100)
     rec = result.recommendation
     rng = np.random.default_rng(_seed(config["seed"], run, 2))
     fresh = grid_returns(task, rec[None, :], n_eval, rng)[0]

@@ -20,10 +20,21 @@ from activetouch.experiments.task_spec import make_task
 from activetouch.hardware.rig import RigConfig, RigConfigError
 from activetouch.tasks.datasets import TaskData
 from activetouch.tasks.perception import FocalPerceptionTask
+from activetouch.tasks.registry import task_definition, task_definitions
 from activetouch.tasks.rig_world import RigWorld
 
-ONLINE_TASKS = ("curvature", "orientation")
-"""The tasks that learn online (the contour task has no rig world yet)."""
+
+def online_tasks() -> tuple[str, ...]:
+    """The registered tasks that learn online: those whose definition names a rig bench."""
+    return tuple(d.name for d in task_definitions() if d.bench is not None)
+
+
+def _bench_section(task: str) -> str:
+    bench = task_definition(task).bench
+    if bench is None:
+        raise RigConfigError(f"online learning runs {' and '.join(online_tasks())}, not {task}")
+    return bench
+
 
 ONLINE_EVALUATE = 10
 """Fresh episodes that estimate a recommendation's return online by default (robot time each)."""
@@ -50,7 +61,7 @@ def training_data(task: str, path: str | os.PathLike) -> TapDataset:
     config_task = train.metadata.get("task")
     if config_task is not None and config_task != task:
         raise RigConfigError(f"{path} holds {config_task} taps, not {task} taps")
-    needed = {"position", "object" if task == "curvature" else "angle"}
+    needed = set(task_definition(task).labels)
     if not needed <= set(train.labels):
         raise RigConfigError(
             f"{path} has labels {sorted(train.labels)}; the {task} task needs {sorted(needed)}"
@@ -67,10 +78,9 @@ def online_arguments(
     the task from; the robot address and camera source are not part of it
     (they are in ``connection.json``, and may change on a resume).
     """
-    if task not in ONLINE_TASKS:
-        raise RigConfigError(f"online learning runs {' and '.join(ONLINE_TASKS)}, not {task}")
+    section = _bench_section(task)
     config = rig_config(rig, robot)
-    config.bench(task)
+    config.bench(section)
     data = training_data(task, train)
     return {
         "rig": config.to_dict(connection=False),
@@ -169,7 +179,7 @@ def online_session(
     connection = _connection(out, robot, camera, time_scale)
     address, source = devices(config, connection["robot"], connection["camera"])
     reference = train.metadata.get("reference_pins")
-    bench = config.bench(name)
+    bench = config.bench(_bench_section(name))
     classes, positions = np.unique(train.label(bench.what)), np.unique(train.label(bench.where))
     ends = [bench.pose(k, x) for k in classes for x in (positions[0], positions[-1])]
     config.robot.check_sites(ends, bench.depth, bench.clearance)

@@ -1,4 +1,4 @@
-"""The three tasks by name, and a picklable stand-in that workers turn into the real task."""
+"""Tasks by name (through the task registry), and a picklable stand-in that workers build."""
 
 from __future__ import annotations
 
@@ -8,11 +8,11 @@ from typing import Any
 
 import numpy as np
 
-from activetouch.tasks.contour import ContourTask
-from activetouch.tasks.perception import CurvatureTask, OrientationTask
+from activetouch.tasks.registry import task_definition, task_names
+from activetouch.tasks.task import Task
 
-TASKS = ("curvature", "orientation", "contour")
-"""Task names accepted by :func:`make_task` and the command line."""
+TASKS = task_names()
+"""The built-in and installed task names (see :mod:`activetouch.tasks.registry`)."""
 
 
 def make_task(
@@ -22,17 +22,19 @@ def make_task(
     seed: int = 0,
     cache: str | os.PathLike | None = None,
     **options: Any,
-) -> CurvatureTask | OrientationTask | ContourTask:
-    """Build a task by name.
+) -> Task:
+    """Build a registered task by name.
 
     Parameters
     ----------
-    name : {"curvature", "orientation", "contour"}
-        Section 4.1, 4.2 or 4.3 of the dissertation.
+    name : str
+        A registered task (:func:`~activetouch.tasks.registry.task_names`):
+        the dissertation's ``curvature``, ``orientation`` and ``contour``
+        (sections 4.1-4.3) or one of a user's.
     c : float
-        Decision-time cost of the perception tasks (ignored by contour).
+        Decision-time cost, for tasks whose reward is weighted by one.
     weights : (a, b, g)
-        Weights of eq. 4.1 for the contour task (ignored by the others).
+        Weights of eq. 4.1, for tasks weighted that way (contour).
     seed : int
         Seed of the simulated data.
     cache : path, optional
@@ -47,14 +49,7 @@ def make_task(
     ...
     ValueError: unknown task 'pouring'; choose from curvature, orientation, contour
     """
-    if name == "curvature":
-        return CurvatureTask(c=c, seed=seed, cache=cache, **options)
-    if name == "orientation":
-        return OrientationTask(c=c, seed=seed, cache=cache, **options)
-    if name == "contour":
-        a, b, g = weights
-        return ContourTask(a=a, b=b, g=g, seed=seed, cache=cache, **options)
-    raise ValueError(f"unknown task {name!r}; choose from {', '.join(TASKS)}")
+    return task_definition(name).make(c=c, weights=weights, seed=seed, cache=cache, **options)
 
 
 _BUILT: dict[tuple, Any] = {}
@@ -72,7 +67,7 @@ class TaskSpec:
     Parameters
     ----------
     name : str
-        Task name (see :data:`TASKS`).
+        A registered task name (see :func:`~activetouch.tasks.registry.task_names`).
     arguments : dict
         Keyword arguments of :func:`make_task`.
 

@@ -27,7 +27,12 @@ from activetouch.search.cross_entropy import CrossEntropy
 from activetouch.search.fitness import baseline_utilities, rank_utilities
 from activetouch.search.loop import Objective, SearchResult, episode_rng, optimise
 from activetouch.search.optimiser import Optimiser
-from activetouch.search.registry import OPTIMISERS, make_optimiser
+from activetouch.search.registry import (
+    OPTIMISERS,
+    make_optimiser,
+    optimiser_names,
+    register_optimiser,
+)
 from activetouch.search.reinforce import Reinforce
 from activetouch.search.sges import SGES
 from activetouch.search.sges2 import SGES2
@@ -71,7 +76,9 @@ __all__ = [
     "episode_rng",
     "make_optimiser",
     "optimise",
+    "optimiser_names",
     "rank_utilities",
+    "register_optimiser",
     "squash",
     "unsquash",
 ]

@@ -35,7 +35,7 @@ import numpy as np
 
 from activetouch.search.benchmarks import Noisy, benchmark
 from activetouch.search.loop import optimise
-from activetouch.search.registry import OPTIMISERS, make_optimiser
+from activetouch.search.registry import check_optimiser_name, make_optimiser
 
 #: The stochastic optimisers of tables A.2 and A.5 (plus two the appendix did not tabulate).
 STOCHASTIC = ("ce", "xnes", "snes", "xges2", "sges2", "reinforce", "sges", "cmaes")
@@ -151,8 +151,7 @@ def default_cases(
 ) -> list[Case]:
     """Every optimiser on every function noise-free, and on the noisy paraboloid."""
     for name in optimisers:
-        if name not in OPTIMISERS:
-            raise ValueError(f"unknown optimiser {name!r}; choose from {', '.join(OPTIMISERS)}")
+        check_optimiser_name(name)
     cases = [Case(o, f) for o in optimisers for f in functions]
     if "paraboloid" in functions:
         cases += [Case(o, "paraboloid", float(sd)) for o in optimisers for sd in noise if sd > 0]

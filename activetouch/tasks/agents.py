@@ -8,8 +8,11 @@ the task (:func:`state_space`), the B.2 / B.3 motion models
 trained on the task's training taps (:func:`train_likelihood`, cached on
 disk beside the datasets so that it trains once). An agent is a callable
 ``agent(task) -> StateEstimator``, which is what the task's ``estimator=``
-option takes; ``estimator="particle"`` and ``"kalman"`` are
-:class:`ParticleAgent` and :class:`KalmanAgent` with their defaults.
+option takes; ``estimator="histogram"``, ``"particle"`` and ``"kalman"`` are
+:class:`HistogramAgent`, :class:`ParticleAgent` and :class:`KalmanAgent`
+with their defaults. An :class:`AgentFactory` declares what a task's fast
+engine may rely on; a plain callable declares nothing and runs on the
+generic loop.
 """
 
 from __future__ import annotations
@@ -19,25 +22,92 @@ import hashlib
 import json
 import os
 import weakref
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from activetouch.beliefs import ContinuousVariable, DiscreteVariable, StateSpace
+from activetouch.beliefs import ContinuousVariable, DiscreteVariable, GridAxis, StateSpace
+from activetouch.data import TapDataset
 from activetouch.estimators import (
     AngleRandomWalk,
     CompositeMotion,
+    HistogramFilter,
     KalmanFilter,
     MotionModel,
+    ObservationModel,
     ParticleFilter,
+    StateEstimator,
     Translation,
 )
-from activetouch.tasks.datasets import cache_dir
+from activetouch.tasks.datasets import TaskData, cache_dir
 
 if TYPE_CHECKING:
     from activetouch.estimators.neural import NeuralGaussianLikelihood
-    from activetouch.tasks.perception import FocalPerceptionTask
+
+
+class FocalPerceptionTask(Protocol):
+    """What an agent reads from a focal perception task (see :mod:`activetouch.tasks.perception`).
+
+    Written as a protocol so that the agents do not import the task module
+    (which builds tasks from agents).
+    """
+
+    data: TaskData
+    where_name: str
+    what_name: str
+    where_axis: GridAxis
+    what_axis: GridAxis
+    where_range: tuple[float, float]
+    spacing: float
+    what_period: float | None
+    observation_model: ObservationModel
+    cache: str | os.PathLike | Path | None
+
+    def features(self, dataset: TapDataset) -> np.ndarray: ...
+
+
+class AgentFactory(ABC):
+    """Builds each episode's state estimator for a task: ``agent(task) -> StateEstimator``.
+
+    Attributes
+    ----------
+    fast_path : bool
+        Whether the estimator is the task's histogram filter over its
+        (where, what) grid with the task's tabulated observation model and a
+        deterministic shift, which the vectorised engine reproduces.
+    grid_moves : bool
+        Whether the estimator can only shift its belief by whole grid cells
+        (the task then rounds the policy's moves to cells).
+    """
+
+    fast_path: bool = False
+    grid_moves: bool = False
+
+    @abstractmethod
+    def __call__(self, task: FocalPerceptionTask) -> StateEstimator:
+        """A fresh estimator for one episode of ``task``."""
+
+
+class HistogramAgent(AgentFactory):
+    """The BRL histogram filter over the task's (where, what) grid (Table 3.2).
+
+    Its observation model is the task's (``task.observation_model``: the
+    fitted discrete model, tabulated for the replayed taps); its motion
+    model the deterministic :class:`~activetouch.estimators.Translation`.
+    """
+
+    fast_path = True
+    grid_moves = True
+
+    def __call__(self, task: FocalPerceptionTask) -> HistogramFilter:
+        return HistogramFilter((task.where_axis, task.what_axis), task.observation_model)
+
+    def __repr__(self) -> str:
+        return "HistogramAgent()"
+
 
 _MODEL_VERSION = 1  # bump when training changes in a way the configuration does not show
 
@@ -191,7 +261,7 @@ def train_likelihood(
     return model
 
 
-class NeuralAgent:
+class NeuralAgent(AgentFactory):
     """What the particle and Kalman agents share: a trained model per task, and its variance.
 
     Parameters

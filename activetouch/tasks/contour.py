@@ -10,12 +10,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from activetouch.actions import Move
-from activetouch.estimators import HistogramFilter
-from activetouch.policies import check_threshold
-from activetouch.tasks.datasets import DISK_RADIUS, TaskData
-from activetouch.tasks.perception import OrientationTask
+from activetouch.estimators import StateEstimator
+from activetouch.policies import PolicyContext
+from activetouch.policies.contour import ContourFamily, ContourFollower
+from activetouch.tasks.datasets import DISK_RADIUS, EDGE_POSITION, TaskData
+from activetouch.tasks.episode import Episode, run_episode
+from activetouch.tasks.perception import ORIENTATION, OrientationTask
+from activetouch.tasks.registry import TaskDefinition, register_task
 from activetouch.tasks.replay import ReplayTap, ReplayWorld
-from activetouch.tasks.theta import check_thetas
+from activetouch.tasks.task import Task
 from activetouch.tasks.world import World
 
 
@@ -25,7 +28,8 @@ class ContourWorld(World):
     The simulator of section 4.3.2: for any Cartesian sensor position (work
     frame, mm; the sensor does not rotate) it works out the edge's tangent
     angle in the sensor frame (the polar angle + 90 degrees, disk to the
-    left) and the radial position (10 mm on the edge, larger outside), and
+    left) and the radial position (``edge_position`` on the edge, larger
+    outside), and
     replays a recorded tap of the nearest discretised (angle, position).
 
     Parameters
@@ -38,6 +42,8 @@ class ContourWorld(World):
         Disk centre, mm.
     start_offset : float
         Half-width of the uniform radial jitter of the start position, mm.
+    edge_position : float
+        Radial position label of the edge in the recordings, mm.
 
     Examples
     --------
@@ -54,6 +60,7 @@ class ContourWorld(World):
         radius: float = DISK_RADIUS,
         centre: tuple[float, float] = (0.0, 0.0),
         start_offset: float = 1.0,
+        edge_position: float = EDGE_POSITION,
     ) -> None:
         if replay.what_name != "angle":
             raise ValueError("a contour world replays taps labelled by edge 'angle'")
@@ -61,6 +68,7 @@ class ContourWorld(World):
         self.radius = float(radius)
         self.centre = np.asarray(centre, dtype=float)
         self.start_offset = float(start_offset)
+        self.edge_position = float(edge_position)
         self._rng: np.random.Generator | None = None
         self._xy = np.zeros(2)
 
@@ -69,7 +77,7 @@ class ContourWorld(World):
         d = np.atleast_2d(np.asarray(xy, dtype=float)) - self.centre
         polar = np.degrees(np.arctan2(d[:, 1], d[:, 0]))
         angle = np.mod(polar + 90.0, 360.0)
-        return angle, np.hypot(d[:, 0], d[:, 1]) - self.radius + 10.0
+        return angle, np.hypot(d[:, 0], d[:, 1]) - self.radius + self.edge_position
 
     def reset(self, rng: np.random.Generator) -> ReplayTap:
         self._rng = rng
@@ -141,24 +149,54 @@ class ContourEpisode:
     estimates: np.ndarray
     true_errors: np.ndarray
 
+    @classmethod
+    def from_episode(cls, episode: Episode, focal_point: float, where: str = "position"):
+        """The eq. 4.1 terms and trajectory of a :class:`ContourFollower` episode.
+
+        A correction sequence ends at the tap before a prediction move
+        (``restart``) and at the last tap.
+        """
+        moves = episode.actions
+        ends = [i for i, m in enumerate(moves) if m.restart] + [episode.taps - 1]
+        kind = ["start"] + ["predict" if m.restart else "correct" for m in moves]
+        track = 0.0
+        for i in ends[1:]:
+            track += abs(episode.states[i].estimate[where] - focal_point)
+        active = 0.0
+        for m in moves:
+            if not m.restart:
+                active += abs(m.get(where))
+        return cls(
+            episode.taps,
+            active,
+            track,
+            np.array([(s["x"], s["y"]) for s in episode.true_states]),
+            np.array(kind),
+            np.array(
+                [
+                    (episode.states[i].estimate["angle"], episode.states[i].estimate[where])
+                    for i in ends
+                ]
+            ),
+            np.array([episode.true_states[i][where] - focal_point for i in ends]),
+        )
+
     def contour_return(self, a: float, b: float, g: float) -> float:
         """``-(a N_taps + b L_active + g E_track)`` (eq. 4.1)."""
         return -(a * self.taps + b * self.active_length + g * self.tracking_error)
 
 
-class ContourTask:
+class ContourTask(Task):
     """Learn ``theta = (threshold, offset deg)`` of the contour-following algorithm (Table 4.1).
 
-    Each iteration makes a passive prediction step of ``step`` mm along the
-    estimated tangent turned by the offset (positive turns towards the disk),
-    then active correction steps along the normal to the prediction
-    direction, each from the estimated radial position to the focal point on
-    the edge (10 mm), until the posterior of the MAP tangent angle reaches
-    the threshold. The belief is a histogram filter over (radial position,
-    angle) that starts afresh for every correction sequence and shifts along
-    the radial axis with every correction move (the approximation the
-    dissertation makes). An episode is an initial correction sequence plus
-    ``iterations`` iterations; its return is eq. 4.1.
+    The policy is :class:`~activetouch.policies.contour.ContourFollower`
+    (the :class:`~activetouch.policies.contour.ContourFamily`), run by the
+    generic loop (:func:`~activetouch.tasks.run_episode`) on a
+    :class:`ContourWorld`. Its belief is the orientation task's histogram
+    filter over (radial position, angle), restarted for every correction
+    sequence (the approximation the dissertation makes). An episode is an
+    initial correction sequence plus ``iterations`` iterations; its return
+    is eq. 4.1.
 
     Parameters
     ----------
@@ -178,11 +216,12 @@ class ContourTask:
         Taps after which a correction sequence is ended regardless.
     threshold_bounds, offset_bounds : (float, float)
         The box of policy parameters.
+    focal_point : float
+        Radial position the corrections aim at, mm: the edge of the
+        recordings (:data:`~activetouch.tasks.datasets.EDGE_POSITION`) by default.
     **options
         Passed to :class:`OrientationTask` (e.g. ``bins``).
     """
-
-    param_names = ("threshold", "offset")
 
     def __init__(
         self,
@@ -197,6 +236,7 @@ class ContourTask:
         max_corrections: int = 20,
         threshold_bounds: tuple[float, float] = (0.05, 0.95),
         offset_bounds: tuple[float, float] = (-45.0, 45.0),
+        focal_point: float = EDGE_POSITION,
         **options: Any,
     ) -> None:
         for name, v in (("a", a), ("b", b), ("g", g)):
@@ -210,14 +250,17 @@ class ContourTask:
             float(step),
             int(max_corrections),
         )
-        lo = np.array([threshold_bounds[0], offset_bounds[0]], float)
-        hi = np.array([threshold_bounds[1], offset_bounds[1]], float)
-        if not (0 < lo[0] < hi[0] <= 1 and lo[1] < hi[1]):
+        lo, hi = threshold_bounds, offset_bounds
+        if not (0 < lo[0] < lo[1] <= 1 and hi[0] < hi[1]):
             raise ValueError("bounds need 0 < threshold low < high <= 1 and offset low < high")
-        self.param_bounds = (lo, hi)
+        self.focal_point = float(focal_point)
+        self.family = ContourFamily(
+            threshold_bounds, offset_bounds, self.focal_point, step, iterations, max_corrections
+        )
+        self.param_names, self.param_units = self.family.names, self.family.units
+        self.param_bounds = self.family.bounds
         self.orientation = OrientationTask(data=data, seed=seed, cache=cache, **options)
         self.world = ContourWorld(self.orientation.world)
-        self.focal_point = 10.0
 
     def __repr__(self) -> str:
         lo, hi = self.param_bounds
@@ -225,78 +268,41 @@ class ContourTask:
             f"ContourTask(a={self.a:g}, b={self.b:g}, g={self.g:g}, "
             f"iterations={self.iterations}, step={self.step:g}, "
             f"max_corrections={self.max_corrections}, bounds={lo.tolist()}..{hi.tolist()}, "
-            f"data={self.orientation.data_digest()})"
+            f"data={self.orientation.data_digest()}"
+            + ("" if self.focal_point == EDGE_POSITION else f", focal_point={self.focal_point:g}")
+            + ")"
         )
 
-    def estimator(self) -> HistogramFilter:
+    def config(self) -> dict:
+        """The task's identity: weights, the policy family and the orientation data."""
+        return {
+            "task": type(self).__name__,
+            "weights": [self.a, self.b, self.g],
+            "policy": self.family.config(),
+            "orientation": self.orientation.config(),
+        }
+
+    def estimator(self) -> StateEstimator:
         """The correction sequences' histogram filter over (radial position, angle)."""
         return self.orientation.estimator()
 
-    def episode(self, theta: ArrayLike, rng: np.random.Generator) -> ContourEpisode:
-        """Follow the contour for one episode with ``theta = (threshold, offset deg)``."""
+    def policy(self, theta: ArrayLike) -> ContourFollower:
+        """The contour follower of ``theta = (threshold, offset deg)``."""
         if np.shape(theta) != (2,):
             raise ValueError(f"theta must be (threshold, offset deg), got {theta!r}")
-        t = check_thetas(theta, self.param_bounds, self.param_names)[0]
-        threshold, offset = check_threshold(t[0]), float(t[1])
-        world, f = self.world, self.estimator()
-        path, kind, estimates, true_errors = [], [], [], []
-        taps, active, track = 0, 0.0, 0.0
-        observation = world.reset(rng)
-        label = "start"
-        direction = 0.0
-        for iteration in range(self.iterations + 1):
-            if iteration > 0:
-                # passive prediction step along the estimated tangent, turned by the offset
-                direction = np.radians(estimates[-1][0] + offset)
-                observation = world.act(
-                    Move({"x": self.step * np.cos(direction), "y": self.step * np.sin(direction)})
-                )
-                label = "predict"
-            normal = direction - np.pi / 2  # outward normal of the prediction direction
-            f.reset()
-            for correction in range(self.max_corrections):
-                f.update(observation)
-                taps += 1
-                path.append(world.position)
-                kind.append(label)
-                s = f.summary()
-                if s.probability["angle"] >= threshold or correction == self.max_corrections - 1:
-                    break
-                if iteration == 0:
-                    normal = np.radians(s.estimate["angle"]) - np.pi / 2
-                delta = self.focal_point - s.estimate["position"]
-                active += abs(delta)
-                f.predict(Move({"position": delta}))
-                observation = world.act(
-                    Move({"x": delta * np.cos(normal), "y": delta * np.sin(normal)})
-                )
-                label = "correct"
-            estimates.append((s.estimate["angle"], s.estimate["position"]))
-            true_errors.append(world.true_state["position"] - self.focal_point)
-            if iteration > 0:
-                track += abs(s.estimate["position"] - self.focal_point)
-        return ContourEpisode(
-            taps,
-            active,
-            track,
-            np.array(path),
-            np.array(kind),
-            np.array(estimates),
-            np.array(true_errors),
-        )
+        t = self.check_thetas(theta)[0]
+        o = self.orientation
+        return self.family.policy(t, PolicyContext(o.where_name, o.what_name))
 
-    def objective(self, theta: ArrayLike, rng: np.random.Generator) -> float:
-        """Return of one episode (eq. 4.1), to maximise."""
-        return self.episode(theta, rng).contour_return(self.a, self.b, self.g)
+    def episode(self, theta: ArrayLike, rng: np.random.Generator) -> ContourEpisode:
+        """Follow the contour for one episode with ``theta = (threshold, offset deg)``."""
+        policy = self.policy(theta)
+        run = run_episode(self.world, self.estimator(), policy, rng, policy.max_taps)
+        return ContourEpisode.from_episode(run, self.focal_point, self.orientation.where_name)
 
-    __call__ = objective  # a task is an objective for activetouch.search
-
-    def batch(self, thetas: ArrayLike, rngs: list[list[np.random.Generator]]) -> np.ndarray:
-        """Returns of ``samples`` episodes per candidate (``rngs[i][s]`` drives each)."""
-        t = np.atleast_2d(np.asarray(thetas, dtype=float))
-        return np.array(
-            [[self.objective(row, g) for g in gens] for row, gens in zip(t, rngs, strict=True)]
-        )
+    def episode_return(self, episode: ContourEpisode) -> float:
+        """``-(a N_taps + b L_active + g E_track)`` (eq. 4.1)."""
+        return episode.contour_return(self.a, self.b, self.g)
 
     def surface(
         self, thresholds: ArrayLike, offsets: ArrayLike, samples: int, rng: np.random.Generator
@@ -308,3 +314,16 @@ class ContourTask:
             for j, o in enumerate(off):
                 out[i, j] = np.mean([self.objective([t, o], rng) for _ in range(samples)])
         return out
+
+
+CONTOUR = register_task(
+    TaskDefinition(
+        "contour",
+        ContourTask,
+        "follow a disk's edge by prediction and correction (section 4.3)",
+        cost="weights",
+        threshold_high=0.95,
+        data=ORIENTATION.name,
+        labels=ORIENTATION.labels,
+    )
+)

@@ -11,7 +11,7 @@ from typing import NamedTuple
 import numpy as np
 
 from activetouch.data import FORMAT_VERSION, DatasetError, TapDataset
-from activetouch.hardware.collect import Protocol, collect, curvature_protocol, orientation_protocol
+from activetouch.hardware.collect import Protocol, collect
 from activetouch.hardware.robot import WorkspaceLimits
 from activetouch.hardware.sim import Cylinder, Disk, Scene, SimulatedRobot, SimulatedTacTip
 
@@ -23,6 +23,9 @@ CYLINDER_SPACING = 150.0
 
 DISK_RADIUS = 54.0
 """Radius of the disk of sections 4.2-4.3, mm."""
+
+EDGE_POSITION = 10.0
+"""Radial position label of the disk's edge in the orientation recordings, mm."""
 
 SIM_LIMITS = WorkspaceLimits(
     low=[-100.0, -100.0, -20.0],
@@ -104,8 +107,10 @@ def simulated_datasets(
 
     Parameters
     ----------
-    task : {"curvature", "orientation", "contour"}
-        Which protocol to run (the contour task uses the orientation data).
+    task : str
+        A registered task (:mod:`~activetouch.tasks.registry`) whose data
+        set has a simulated scene and protocol (the contour task learns from
+        the orientation data).
     seed : int
         Seed of the training set's noise; validation and test use ``seed + 2``
         and ``seed + 1``.
@@ -116,15 +121,15 @@ def simulated_datasets(
     validation : bool
         Also collect the validation set (otherwise it is ``None``).
     """
-    if task == "curvature":
-        scene, poses = curvature_scene()
-        protocol = curvature_protocol(poses)
-    elif task in ("orientation", "contour"):
-        scene, pose = orientation_scene()
-        protocol = orientation_protocol(pose)
-        task = "orientation"
-    else:
-        raise ValueError(f"unknown task {task!r}; expected 'curvature', 'orientation' or 'contour'")
+    # the registry's definitions live in the task modules, which import this one
+    from activetouch.tasks.registry import task_definition
+
+    definition = task_definition(task_definition(task).data_name)
+    if definition.scene is None or definition.protocol is None:
+        raise ValueError(f"task {task!r} has no simulated scene and collection protocol")
+    scene, poses = definition.scene()
+    protocol = definition.protocol(poses)
+    task = definition.name
     directory = cache_dir(directory)
     parts: dict[str, TapDataset | None] = {"validation": None}
     wanted = [("train", seed), ("test", seed + 1)] + ([("validation", seed + 2)] * validation)

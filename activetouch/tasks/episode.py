@@ -74,7 +74,8 @@ def run_episode(
     Each step: the world returns a tap, the estimator absorbs it
     (``update``), the policy reads the agent state and either decides or
     moves; a move is executed by the world and predicted by the estimator
-    (``predict``) before the next tap (Table 3.1 order).
+    (``predict``) before the next tap (Table 3.1 order), or, for a move with
+    ``restart``, the estimator is reset to its prior instead.
 
     Parameters
     ----------
@@ -119,7 +120,10 @@ def run_episode(
         elif isinstance(action, Move):
             actions.append(action)
             observation = world.act(action)
-            estimator.predict(action)
+            if action.restart:
+                estimator.reset(rng)
+            else:
+                estimator.predict(action)
             true_states.append(dict(world.true_state))
         else:
             raise TypeError(f"policy returned {action!r}; expected a Move or a Decision")

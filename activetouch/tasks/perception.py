@@ -15,19 +15,27 @@ from activetouch.beliefs import GridAxis
 from activetouch.data import TapDataset
 from activetouch.estimators import (
     GaussianLikelihood,
-    HistogramFilter,
     HistogramLikelihood,
+    ObservationModel,
     StateEstimator,
     fit_likelihood_scale,
 )
-from activetouch.policies import ActiveFocal
-from activetouch.tasks.agents import KalmanAgent, ParticleAgent
-from activetouch.tasks.datasets import TaskData, simulated_datasets
+from activetouch.hardware.collect import curvature_protocol, orientation_protocol
+from activetouch.policies import DecisionMaker
+from activetouch.policies.family import ActiveFocalFamily, PolicyContext, PolicyFamily
+from activetouch.tasks.agents import AgentFactory, HistogramAgent, KalmanAgent, ParticleAgent
+from activetouch.tasks.datasets import (
+    TaskData,
+    curvature_scene,
+    orientation_scene,
+    simulated_datasets,
+)
 from activetouch.tasks.episode import Episode, run_episode
 from activetouch.tasks.focal_batch import EpisodeDraws, FocalBatch, FocalEngine
+from activetouch.tasks.registry import TaskDefinition, register_task
 from activetouch.tasks.replay import ReplayWorld, TabulatedLikelihood
 from activetouch.tasks.reward import check_cost
-from activetouch.tasks.theta import check_thetas
+from activetouch.tasks.task import Task
 from activetouch.tasks.world import World
 
 EstimatorSpec = str | Callable[["FocalPerceptionTask"], StateEstimator]
@@ -65,7 +73,7 @@ class Surface:
         return float(self.thresholds[i]), float(self.focal_points[j]), float(self.mean[i, j])
 
 
-class FocalPerceptionTask:
+class FocalPerceptionTask(Task):
     """Identify a "what" variable while locating a "where" variable, with an active focal policy.
 
     The agent is a histogram filter over a (where x what) grid with a
@@ -77,7 +85,14 @@ class FocalPerceptionTask:
     rig; no test taps are needed then). The policy is
     :class:`~activetouch.policies.ActiveFocal` with ``theta = (threshold,
     focal point)``, and the return is the negative Bayes risk ``-(c T + e)``
-    of section 4.1.2.
+    of section 4.1.2. Another :class:`~activetouch.policies.family.PolicyFamily`
+    may be given as ``policy``.
+
+    Episodes run on the vectorised engine
+    (:class:`~activetouch.tasks.focal_batch.FocalEngine`) only when the
+    policy family and the estimator factory both declare that fast path and
+    the world is the replay of the test taps; anything else runs the generic
+    loop (:func:`~activetouch.tasks.run_episode`), with the same results.
 
     Parameters
     ----------
@@ -97,9 +112,14 @@ class FocalPerceptionTask:
         Taps after which a decision is forced.
     bins : int
         Histogram bins per dimension.
-    likelihood : {"histogram", "gaussian"}
+    likelihood : {"histogram", "gaussian"} or ObservationModel
         The observation model: the BRL histogram likelihood, or independent
-        Gaussians per cell with a pooled variance per dimension.
+        Gaussians per cell with a pooled variance per dimension, or a
+        discrete model of one's own with ``fit(features, state_index,
+        n_states)``, ``log_likelihood_table(features)`` and a ``scale``
+        (inverse temperature) attribute; it is fitted on the training taps
+        and its table of the test taps drives the fast path like the
+        built-in ones.
     likelihood_scale : float or "fit"
         Inverse temperature of the likelihood. 1 (the default) is the BRL
         histogram likelihood as published (a mean over dimensions); "fit"
@@ -112,15 +132,14 @@ class FocalPerceptionTask:
         agents of appendix B (:class:`~activetouch.tasks.agents.ParticleAgent`,
         :class:`~activetouch.tasks.agents.KalmanAgent` with their defaults,
         whose neural observation model trains on first use and is cached on
-        disk). A callable receives the task and returns a fresh
-        :class:`~activetouch.estimators.StateEstimator`. The vectorised fast
-        path (:meth:`returns`) is used only with ``"histogram"``; other
-        estimators run every episode through
-        :func:`~activetouch.tasks.run_episode`.
+        disk). A callable (or an
+        :class:`~activetouch.tasks.agents.AgentFactory`) receives the task
+        and returns a fresh :class:`~activetouch.estimators.StateEstimator`.
     quantise_moves : bool, optional
         Round the policy's moves to whole "where" cells, as the grid
-        filter's deterministic shift needs; by default only for
-        ``"histogram"`` (a continuous filter moves its belief by any amount).
+        filter's deterministic shift needs; by default when the estimator
+        factory declares ``grid_moves`` (a continuous filter moves its
+        belief by any amount).
     where_range : (float, float), optional
         Range of the "where" variable for continuous agents, mm; the
         training positions' range by default.
@@ -138,12 +157,15 @@ class FocalPerceptionTask:
         or one drawn from all the class's recordings in that position's
         filter cell (:meth:`state_index`), so that repeated taps at one place
         see different recordings (:class:`~activetouch.tasks.replay.ReplayWorld`).
+    policy : PolicyFamily, optional
+        The policies searched over; by default
+        :class:`~activetouch.policies.family.ActiveFocalFamily` over
+        ``threshold_bounds`` x ``focal_bounds`` (which are then ignored
+        otherwise).
     """
 
     what_period: float | None = None
     """Period of a "what" variable that is an angle (degrees); ``None`` for classes."""
-
-    param_names = ("threshold", "focal_point")
 
     def __init__(
         self,
@@ -165,22 +187,22 @@ class FocalPerceptionTask:
         workers: int = 1,
         world: World | None = None,
         replay: str = "nearest",
+        policy: PolicyFamily | None = None,
     ) -> None:
         self.c = check_cost(c)
         if replay not in ("nearest", "cell"):
             raise ValueError(f"replay must be 'nearest' or 'cell', got {replay!r}")
         self.replay = replay
-        lo, hi = (
-            np.array([threshold_bounds[0], focal_bounds[0]], float),
-            np.array([threshold_bounds[1], focal_bounds[1]], float),
-        )
-        if not (0 < lo[0] < hi[0] <= 1):
-            raise ValueError(
-                f"threshold bounds must satisfy 0 < low < high <= 1, got {threshold_bounds}"
-            )
-        if not lo[1] < hi[1]:
-            raise ValueError(f"focal point bounds need low < high, got {focal_bounds}")
-        self.param_bounds = (lo, hi)
+        if policy is None:
+            if not focal_bounds[0] < focal_bounds[1]:
+                raise ValueError(f"focal point bounds need low < high, got {focal_bounds}")
+            policy = ActiveFocalFamily(threshold_bounds, focal_bounds)
+        elif not isinstance(policy, PolicyFamily):
+            raise TypeError(f"policy must be a PolicyFamily, got {type(policy).__name__}")
+        self.family = policy
+        self.param_names = tuple(policy.names)
+        self.param_units = tuple(policy.units)
+        self.param_bounds = policy.bounds
         if int(max_steps) < 1:
             raise ValueError(f"max_steps must be >= 1, got {max_steps}")
         self.max_steps = int(max_steps)
@@ -190,7 +212,8 @@ class FocalPerceptionTask:
         self._estimator_spec = estimator
         self.agent = self._estimator_factory(estimator)
         """Builds each episode's estimator: ``agent(task) -> StateEstimator``."""
-        self.quantise_moves = estimator == "histogram" if quantise_moves is None else quantise_moves
+        grid_moves = isinstance(self.agent, AgentFactory) and self.agent.grid_moves
+        self.quantise_moves = grid_moves if quantise_moves is None else bool(quantise_moves)
         self.cache = cache
 
         train = data.train
@@ -212,12 +235,17 @@ class FocalPerceptionTask:
             raise ValueError(f"where_range needs low < high, got {where_range}")
         self.where_range = (float(lo), float(hi))
 
-        if likelihood == "histogram":
+        if isinstance(likelihood, ObservationModel):
+            model = likelihood
+        elif likelihood == "histogram":
             model = HistogramLikelihood(bins=bins)
         elif likelihood == "gaussian":
             model = GaussianLikelihood(pooled_variance=True)
         else:
-            raise ValueError(f"likelihood must be 'histogram' or 'gaussian', got {likelihood!r}")
+            raise ValueError(
+                "likelihood must be 'histogram', 'gaussian' or a discrete ObservationModel, "
+                f"got {likelihood!r}"
+            )
         self.likelihood = model.fit(self.features(train), self.state_index(train), self.n_cells)
         if likelihood_scale == "fit":
             if data.validation is None:
@@ -233,6 +261,7 @@ class FocalPerceptionTask:
             raise ValueError(f"likelihood_scale must be > 0 or 'fit', got {likelihood_scale!r}")
         if world is not None:
             self.world, self.table, self.observation_model = world, None, self.likelihood
+            self.engine = None
             return
         test = data.test
         self.world = ReplayWorld(
@@ -258,12 +287,28 @@ class FocalPerceptionTask:
             f"data={self.data_digest()}"
             + ("" if self.replay == "nearest" else f", replay={self.replay!r}")
             + ("" if isinstance(self.world, ReplayWorld) else f", world={self.world!r}")
+            + ("" if type(self.family) is ActiveFocalFamily else f", policy={self.family!r}")
             + ")"
         )
 
     def _estimator_name(self) -> str:
         spec = self._estimator_spec
         return spec if isinstance(spec, str) else getattr(spec, "__qualname__", type(spec).__name__)
+
+    def config(self) -> dict:
+        """The task's identity: its class, cost, estimator, policy family, likelihood and data."""
+        return {
+            "task": type(self).__name__,
+            "c": self.c,
+            "estimator": self._estimator_name(),
+            "max_steps": self.max_steps,
+            "policy": self.family.config(),
+            "likelihood": type(self.likelihood).__name__,
+            "likelihood_scale": float(self.likelihood.scale),
+            "data": self.data_digest(),
+            "replay": self.replay,
+            "world": type(self.world).__name__,
+        }
 
     def data_digest(self) -> str:
         """A short hash of the training and test taps (identifies the data a result used)."""
@@ -298,14 +343,24 @@ class FocalPerceptionTask:
         return cell * len(self.what_axis) + k
 
     # -- the agent -------------------------------------------------------------
-    def policy(self, theta: ArrayLike) -> ActiveFocal:
-        """The active focal policy of ``theta = (threshold, focal point mm)``."""
+    @property
+    def policy_context(self) -> PolicyContext:
+        """The task's variables as the policy family sees them."""
+        return PolicyContext(
+            self.where_name,
+            self.what_name,
+            self.max_steps,
+            self.where_axis.spacing if self.quantise_moves else None,
+            self.where_range,
+        )
+
+    def policy(self, theta: ArrayLike) -> DecisionMaker:
+        """The family's decision maker of ``theta`` (for ActiveFocal: threshold, focal point mm)."""
         t = np.asarray(theta, dtype=float).reshape(-1)
-        if t.shape != (2,):
-            raise ValueError(f"theta must be (threshold, focal point), got {theta!r}")
-        t = self.check_thetas(t)[0]
-        resolution = self.where_axis.spacing if self.quantise_moves else None
-        return ActiveFocal(t[0], t[1], self.where_name, self.what_name, self.max_steps, resolution)
+        if t.shape != (len(self.param_names),):
+            names = ", ".join(n.replace("_", " ") for n in self.param_names)
+            raise ValueError(f"theta must be ({names}), got {theta!r}")
+        return self.family.policy(self.check_thetas(t)[0], self.policy_context)
 
     def estimator(self) -> StateEstimator:
         """A fresh state estimator for one episode."""
@@ -316,9 +371,7 @@ class FocalPerceptionTask:
         if callable(spec):
             return spec
         if spec == "histogram":
-            return lambda task: HistogramFilter(
-                (task.where_axis, task.what_axis), task.observation_model
-            )
+            return HistogramAgent()
         if spec == "particle":
             return ParticleAgent()
         if spec == "kalman":
@@ -332,61 +385,69 @@ class FocalPerceptionTask:
             self.world, self.estimator(), self.policy(theta), rng, self.max_steps, self.what_name
         )
 
+    def episode_return(self, episode: Episode) -> float:
+        """Negative Bayes risk ``-(c T + e)`` of an episode."""
+        return episode.bayes_risk_return(self.c)
+
     def run_batch(
         self,
         thetas: ArrayLike,
         rng: np.random.Generator | None = None,
         draws: EpisodeDraws | None = None,
     ) -> FocalBatch:
-        """One vectorised histogram-filter episode per row of ``thetas`` (n, 2).
+        """One vectorised histogram-filter episode per row of ``thetas`` (n, d).
 
         The episodes' randomness comes from ``rng`` or is given as ``draws``
-        (see :class:`~activetouch.tasks.focal_batch.FocalEngine`).
+        (see :class:`~activetouch.tasks.focal_batch.FocalEngine`). Only for a
+        task whose :attr:`vectorised` is true.
         """
+        if not self.vectorised:
+            raise ValueError(
+                f"{type(self).__name__} with {self.family!r} and estimator "
+                f"{self._estimator_name()!r} has no vectorised engine: use returns() or batch()"
+            )
         t = self.check_thetas(thetas)
-        return self.engine.run(t[:, 0], t[:, 1], rng, self.max_steps, self.workers, draws)
-
-    def check_thetas(self, thetas: ArrayLike) -> np.ndarray:
-        """Return ``thetas`` as an (n, 2) array inside the bounds, or raise ``ValueError``."""
-        return check_thetas(thetas, self.param_bounds, self.param_names)
+        thresholds, focal_points = self.family.engine_parameters(t)
+        return self.engine.run(thresholds, focal_points, rng, self.max_steps, self.workers, draws)
 
     def returns(self, thetas: ArrayLike, rng: np.random.Generator) -> np.ndarray:
-        """Return of one episode per row of ``thetas`` (n, 2), vectorised when possible."""
-        t = np.atleast_2d(np.asarray(thetas, dtype=float))
+        """Return of one episode per row of ``thetas`` (n, d), vectorised when possible."""
         if self.vectorised:
-            return self.run_batch(t, rng).returns(self.c)
-        return np.array([self.episode(row, rng).bayes_risk_return(self.c) for row in t])
+            return self.run_batch(thetas, rng).returns(self.c)
+        return super().returns(thetas, rng)
 
     @property
     def vectorised(self) -> bool:
-        """Whether episodes run on the vectorised engine (histogram filter, replayed taps)."""
-        return self._estimator_spec == "histogram" and self.table is not None
+        """Whether episodes run on the vectorised engine.
 
-    def objective(self, theta: ArrayLike, rng: np.random.Generator) -> float:
-        """The episodic return of one episode with policy ``theta`` (to maximise)."""
-        return float(self.batch(np.asarray(theta, dtype=float)[None, :], [[rng]])[0, 0])
-
-    __call__ = objective  # a task is an objective for activetouch.search
+        True when the policy family and the estimator factory both declare
+        the fast path, moves are whole cells, the world is the replay of the
+        test taps, and :meth:`policy` is the family's (a subclass that
+        overrides it runs the generic loop, so its policy is the one used).
+        """
+        return (
+            self.engine is not None
+            and self.family.fast_path
+            and isinstance(self.agent, AgentFactory)
+            and self.agent.fast_path
+            and self.quantise_moves
+            and type(self).policy is FocalPerceptionTask.policy
+        )
 
     def batch(self, thetas: ArrayLike, rngs: list[list[np.random.Generator]]) -> np.ndarray:
         """Returns of ``samples`` episodes per candidate; ``rngs[i][s]`` drives each episode.
 
-        The search layer's vectorised path: all episodes of all candidates run
-        in one vectorised call, and each episode's randomness comes from its
-        own generator, so the numbers do not depend on how candidates are
-        grouped or which process runs them.
+        On the fast path all episodes of all candidates run in one
+        vectorised call, each episode's randomness from its own generator
+        (the draws the generic loop would make), so the numbers do not depend
+        on how candidates are grouped or which process runs them.
         """
+        if not self.vectorised:
+            return super().batch(thetas, rngs)
         t = self.check_thetas(thetas)
         if len(rngs) != len(t) or len({len(r) for r in rngs}) > 1:
             raise ValueError(f"need one equally long generator list per candidate ({len(t)})")
         samples = len(rngs[0]) if rngs else 0
-        if not self.vectorised:
-            return np.array(
-                [
-                    [self.episode(row, g).bayes_risk_return(self.c) for g in gens]
-                    for row, gens in zip(t, rngs, strict=True)
-                ]
-            ).reshape(len(t), samples)
         gens = [g for row in rngs for g in row]
         draws = EpisodeDraws.per_episode(self.world, gens, self.max_steps)
         out = self.run_batch(np.repeat(t, samples, axis=0), draws=draws).returns(self.c)
@@ -508,3 +569,27 @@ class OrientationTask(FocalPerceptionTask):
         options.setdefault("focal_bounds", (0.0, 19.5))
         data = _simulated_unless_given("orientation", data, seed, cache, options)
         super().__init__(data, "position", "angle", 0.5, c, cache=cache, **options)
+
+
+CURVATURE = register_task(
+    TaskDefinition(
+        "curvature",
+        CurvatureTask,
+        "identify one of five cylinders while locating its axis (section 4.1)",
+        scene=curvature_scene,
+        protocol=curvature_protocol,
+        labels=("position", "object"),
+        bench="curvature",
+    )
+)
+ORIENTATION = register_task(
+    TaskDefinition(
+        "orientation",
+        OrientationTask,
+        "estimate a disk edge's angle while locating the edge (section 4.2)",
+        scene=orientation_scene,
+        protocol=orientation_protocol,
+        labels=("position", "angle"),
+        bench="orientation",
+    )
+)

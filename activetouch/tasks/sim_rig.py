@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from activetouch.hardware.rig import RigConfig
 from activetouch.tasks.datasets import (
     CYLINDER_DIAMETERS,
     DISK_RADIUS,
     curvature_scene,
     orientation_scene,
 )
+
+if TYPE_CHECKING:
+    from activetouch.hardware.rig import RigConfig
 
 
 def simulated_rig_description() -> dict[str, Any]:
@@ -67,4 +69,7 @@ def simulated_rig() -> RigConfig:
     >>> len(rig.curvature.axis_poses), rig.orientation.radius, rig.robot.safe_pose.tolist()
     (5, 54.0, [0.0, 0.0, 40.0, 0.0, 0.0, 0.0])
     """
+    # the rig file's camera settings need OpenCV: imported when a rig is built, not with the task
+    from activetouch.hardware.rig import RigConfig
+
     return RigConfig.from_dict(simulated_rig_description(), source="the built-in simulated rig")

@@ -44,7 +44,7 @@ def test_posterior_equals_hand_computed_bayes_with_shift():
 def test_reset_restores_prior():
     f, _ = make_filter()
     f.update(np.array([4.0]))
-    f.reset()
+    f.reset(np.random.default_rng(0))
     np.testing.assert_allclose(f.belief.prob, 1 / 6)
     assert f.summary().step == 0
 

@@ -101,7 +101,7 @@ def test_a_bank_weights_hypotheses_by_their_innovation_likelihoods():
         )
     s = f.summary()
     assert s.probability["object"] == pytest.approx(expected.max(), rel=1e-9)
-    f.reset()
+    f.reset(np.random.default_rng(0))
     np.testing.assert_allclose(f.belief.weights, 0.5)
     assert f.summary().step == 0 and f.belief.means[0, 0] == -20.0
 

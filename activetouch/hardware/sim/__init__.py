@@ -8,12 +8,34 @@ tip at the controller's live pose, so the real hardware adapters run end
 to end without a rig.
 """
 
-from activetouch.hardware.sim.abb_controller import Fault, SimulatedAbbController
-from activetouch.hardware.sim.camera import SimulatedCamera
-from activetouch.hardware.sim.render import render_frame, render_tap
+from importlib import import_module
+from typing import TYPE_CHECKING
+
 from activetouch.hardware.sim.robot import SimulatedRobot
 from activetouch.hardware.sim.scene import Cylinder, Disk, FlatSurface, Scene, Surface
 from activetouch.hardware.sim.tactip import SimulatedTacTip, TacTipGeometry, press_profile
+
+if TYPE_CHECKING:
+    from activetouch.hardware.sim.abb_controller import Fault, SimulatedAbbController
+    from activetouch.hardware.sim.camera import SimulatedCamera
+    from activetouch.hardware.sim.render import render_frame, render_tap
+
+# The controller needs sockets and threads, the camera and renderer OpenCV; simulated taps
+# and the tasks never need them, so they are imported on first use.
+_LAZY = {
+    "Fault": "abb_controller",
+    "SimulatedAbbController": "abb_controller",
+    "SimulatedCamera": "camera",
+    "render_frame": "render",
+    "render_tap": "render",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        return getattr(import_module(f"activetouch.hardware.sim.{_LAZY[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "Cylinder",
