@@ -65,7 +65,10 @@ LINE_OBS = [np.array([x]) for x in (3.0, 5.2, 2.1, 3.0)]
 
 ESTIMATORS = {
     "histogram": (lambda: HistogramFilter(TOY.axes, TOY.exact_likelihood()), toy_taps()),
-    "particle": (lambda: ParticleFilter(LINE, line_model(), Translation("position", 0.1)), LINE_OBS),
+    "particle": (
+        lambda: ParticleFilter(LINE, line_model(), Translation("position", 0.1)),
+        LINE_OBS,
+    ),
     "kalman": (
         lambda: KalmanFilter(LINE, line_model(), Translation("position", 0.1, 0.5)),
         LINE_OBS,

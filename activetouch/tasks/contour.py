@@ -16,7 +16,7 @@ from activetouch.policies.contour import ContourFamily, ContourFollower
 from activetouch.tasks.datasets import DISK_RADIUS, EDGE_POSITION, TaskData
 from activetouch.tasks.episode import Episode, run_episode
 from activetouch.tasks.perception import ORIENTATION, OrientationTask
-from activetouch.tasks.registry import TaskDefinition, register_task
+from activetouch.tasks.registry import TaskDefinition
 from activetouch.tasks.replay import ReplayTap, ReplayWorld
 from activetouch.tasks.task import Task
 from activetouch.tasks.world import World
@@ -316,14 +316,14 @@ class ContourTask(Task):
         return out
 
 
-CONTOUR = register_task(
-    TaskDefinition(
-        "contour",
-        ContourTask,
-        "follow a disk's edge by prediction and correction (section 4.3)",
-        cost="weights",
-        threshold_high=0.95,
-        data=ORIENTATION.name,
-        labels=ORIENTATION.labels,
-    )
+CONTOUR = TaskDefinition(
+    "contour",
+    ContourTask,
+    "follow a disk's edge by prediction and correction (section 4.3)",
+    cost="weights",
+    threshold_high=0.95,
+    data=ORIENTATION.name,
+    labels=ORIENTATION.labels,
 )
+DEFINITIONS = (CONTOUR,)
+"""The task definitions of this module, which the registry loads."""

@@ -32,7 +32,7 @@ from activetouch.tasks.datasets import (
 )
 from activetouch.tasks.episode import Episode, run_episode
 from activetouch.tasks.focal_batch import EpisodeDraws, FocalBatch, FocalEngine
-from activetouch.tasks.registry import TaskDefinition, register_task
+from activetouch.tasks.registry import TaskDefinition
 from activetouch.tasks.replay import ReplayWorld, TabulatedLikelihood
 from activetouch.tasks.reward import check_cost
 from activetouch.tasks.task import Task
@@ -571,25 +571,23 @@ class OrientationTask(FocalPerceptionTask):
         super().__init__(data, "position", "angle", 0.5, c, cache=cache, **options)
 
 
-CURVATURE = register_task(
-    TaskDefinition(
-        "curvature",
-        CurvatureTask,
-        "identify one of five cylinders while locating its axis (section 4.1)",
-        scene=curvature_scene,
-        protocol=curvature_protocol,
-        labels=("position", "object"),
-        bench="curvature",
-    )
+CURVATURE = TaskDefinition(
+    "curvature",
+    CurvatureTask,
+    "identify one of five cylinders while locating its axis (section 4.1)",
+    scene=curvature_scene,
+    protocol=curvature_protocol,
+    labels=("position", "object"),
+    bench="curvature",
 )
-ORIENTATION = register_task(
-    TaskDefinition(
-        "orientation",
-        OrientationTask,
-        "estimate a disk edge's angle while locating the edge (section 4.2)",
-        scene=orientation_scene,
-        protocol=orientation_protocol,
-        labels=("position", "angle"),
-        bench="orientation",
-    )
+ORIENTATION = TaskDefinition(
+    "orientation",
+    OrientationTask,
+    "estimate a disk edge's angle while locating the edge (section 4.2)",
+    scene=orientation_scene,
+    protocol=orientation_protocol,
+    labels=("position", "angle"),
+    bench="orientation",
 )
+DEFINITIONS = (CURVATURE, ORIENTATION)
+"""The task definitions of this module, which the registry loads."""

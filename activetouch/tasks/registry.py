@@ -4,7 +4,8 @@ A :class:`TaskDefinition` says how to build a task and what it rests on:
 its simulated scene and collection protocol (the offline data), the labels
 of its recordings, and the rig bench it taps online. The command line, task
 specs, datasets, collection and online learning look tasks up here, so
-adding a task is one module that calls :func:`register_task`, in this
+adding a task is one module with a :class:`TaskDefinition` that is
+registered (:func:`register_task`), in this
 package or in a user's own, or is named ``module:DEFINITION`` wherever a
 task name goes. A user's package can also declare its
 definitions as entry points of the group ``activetouch.tasks`` (each entry
@@ -137,8 +138,9 @@ def _load() -> None:
     if _loaded:
         return
     _loaded = True
-    for module in _BUILTIN_MODULES:  # they register themselves on import
-        importlib.import_module(module)
+    for module in _BUILTIN_MODULES:
+        for definition in importlib.import_module(module).DEFINITIONS:
+            _REGISTRY.setdefault(definition.name, definition)
     for point in entry_points(group=ENTRY_POINT_GROUP):
         loaded = point.load()
         definition = loaded if isinstance(loaded, TaskDefinition) else loaded()
