@@ -82,8 +82,9 @@ def collect_dataset(
 
     Parameters
     ----------
-    task : {"curvature", "orientation"}
-        Whose protocol to run (the rig's bench of that name).
+    task : str
+        A registered task with a rig bench (its definition's ``bench``):
+        whose protocol to run.
     config : RigConfig
         The rig.
     out : path
