@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
-from importlib.metadata import entry_points
 from typing import Any
 
 from activetouch.search.bounds import Bounds
@@ -44,6 +43,18 @@ _BUILTIN: dict[str, tuple[str, str, dict[str, Any]]] = {
 
 #: Every built-in name, in a stable order.
 OPTIMISERS: tuple[str, ...] = tuple(_BUILTIN)
+
+
+def entry_points(group: str) -> Any:
+    """The installed entry points of ``group``.
+
+    ``importlib.metadata`` is imported here, on first look-up: it imports
+    ``email`` and with it ``socket``, which importing a task must not.
+    """
+    from importlib import metadata
+
+    return metadata.entry_points(group=group)
+
 
 _USER: dict[str, tuple[OptimiserFactory, dict[str, Any]]] = {}
 _entry_points_loaded = False

@@ -27,7 +27,6 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from importlib.metadata import entry_points
 from typing import Any
 
 from activetouch.tasks.task import Task
@@ -111,6 +110,17 @@ class TaskDefinition:
         if not isinstance(task, Task):
             raise TypeError(f"task {self.name!r} built a {type(task).__name__}, not a Task")
         return task
+
+
+def entry_points(group: str) -> Any:
+    """The installed entry points of ``group``.
+
+    ``importlib.metadata`` is imported here, on first look-up: it imports
+    ``email`` and with it ``socket``, which importing a task must not.
+    """
+    from importlib import metadata
+
+    return metadata.entry_points(group=group)
 
 
 _REGISTRY: dict[str, TaskDefinition] = {}
