@@ -57,6 +57,10 @@ class Move(Action):
         object.__setattr__(self, "delta", _frozen_floats(self.delta, "move"))
         object.__setattr__(self, "restart", bool(self.restart))
 
+    def __repr__(self) -> str:
+        # restart shown only when set, so plain moves print as they always have
+        return f"Move(delta={self.delta!r}" + (", restart=True)" if self.restart else ")")
+
     def get(self, name: str) -> float:
         """Displacement along ``name`` (0 when the move does not name it)."""
         return self.delta.get(name, 0.0)

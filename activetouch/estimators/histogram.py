@@ -67,7 +67,7 @@ class HistogramFilter(StateEstimator):
         self._belief = GridBelief(self.axes)
         self._steps = 0
 
-    def reset(self, rng: np.random.Generator) -> None:
+    def reset(self, rng: np.random.Generator | None = None) -> None:
         check_generator(rng, type(self).__name__)
         self._belief = GridBelief(self.axes)
         self._steps = 0

@@ -235,7 +235,7 @@ class KalmanFilter(StateEstimator):
             d[..., j] = self._continuous[j].difference(a[..., j], b[..., j])
         return d
 
-    def reset(self, rng: np.random.Generator) -> None:
+    def reset(self, rng: np.random.Generator | None = None) -> None:
         """Return every filter to the prior and the hypotheses to equal probability."""
         check_generator(rng, type(self).__name__)
         self._restart()

@@ -153,7 +153,7 @@ class ParticleFilter(StateEstimator):
         self._respawned = np.zeros(0, dtype=bool)
         self._steps = 0
 
-    def reset(self, rng: np.random.Generator) -> None:
+    def reset(self, rng: np.random.Generator | None = None) -> None:
         """Draw the prior particles (equally weighted) from ``rng``, which the filter keeps."""
         self._rng = check_generator(rng, type(self).__name__)
         self._belief = ParticleBelief(self.space, self.prior(self.initial_particles, rng))
