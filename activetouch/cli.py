@@ -18,7 +18,6 @@ from activetouch import __version__
 from activetouch.errors import ActiveTouchError
 from activetouch.threads import limited_threads
 
-TASK_NAMES = ("curvature", "orientation", "contour")
 RIG_OPTIONS = ("robot", "camera", "rig", "train", "time_scale")
 #: Largest decision cost ``--c`` (a tap costing a million errors: the policy never taps).
 MAX_C = 1e6
@@ -90,11 +89,40 @@ def _positive(name: str, value: float, strictly: bool = True, high: float = math
         raise CommandError(f"{name} must be {'> 0' if strictly else '>= 0'}{bound}, got {value}")
 
 
+class _TaskChoices(tuple):
+    """The registered task names, which also admit a user's ``module:DEFINITION``."""
+
+    def __contains__(self, name: object) -> bool:
+        from activetouch.tasks.registry import task_definition
+
+        if tuple.__contains__(self, name):
+            return True
+        if not isinstance(name, str) or ":" not in name:
+            return False
+        try:
+            task_definition(name)
+        except ValueError as exc:
+            print(f"activetouch: {exc}", file=sys.stderr)  # argparse then names the choices
+            return False
+        return True
+
+
+def _task_names(bench: bool = False) -> tuple[str, ...]:
+    """The registered tasks (those with a rig bench only, if ``bench``)."""
+    from activetouch.tasks.registry import task_definitions
+
+    names = (d.name for d in task_definitions() if d.bench is not None or not bench)
+    return _TaskChoices(names)
+
+
 def _task_arguments(args: argparse.Namespace) -> dict:
+    from activetouch.tasks.registry import task_definition
+
+    definition = task_definition(args.task)
     arguments: dict = {"seed": args.data_seed}
-    if args.task == "contour" and "c" in args.given:
+    if definition.cost == "weights" and "c" in args.given:
         raise CommandError("--c is the perception tasks' decision cost; contour takes --weights")
-    if args.task == "contour":
+    if definition.cost == "weights":
         try:
             a, b, g = (float(v) for v in args.weights.split(","))
         except ValueError:
@@ -112,7 +140,7 @@ def _task_arguments(args: argparse.Namespace) -> dict:
     if args.threshold_min is not None:
         if not 0.0 < args.threshold_min < 1.0:
             raise CommandError(f"--threshold-min must be in (0, 1), got {args.threshold_min}")
-        high = 0.95 if args.task == "contour" else 0.999
+        high = definition.threshold_high
         arguments["threshold_bounds"] = (args.threshold_min, high)
     if args.estimator != "histogram":
         arguments["estimator"] = args.estimator
@@ -197,14 +225,11 @@ def _new_run(args: argparse.Namespace) -> tuple:
     """The task, optimiser and settings of a new run, checked (nothing is written here)."""
     from activetouch.experiments.run_directory import check_output_directory
     from activetouch.experiments.task_spec import TaskSpec
-    from activetouch.search import OPTIMISERS
+    from activetouch.search.registry import check_optimiser_name
 
     if args.task is None or args.optimiser is None:
         raise CommandError("give TASK and --optimiser, or --resume DIR")
-    if args.optimiser not in OPTIMISERS:
-        raise CommandError(
-            f"unknown optimiser {args.optimiser!r}; choose from {', '.join(OPTIMISERS)}"
-        )
+    check_optimiser_name(args.optimiser)
     bayesian = args.optimiser.startswith("bayes")
     if "init" in args.given and not bayesian:
         raise CommandError(
@@ -477,7 +502,9 @@ def _surface(args: argparse.Namespace) -> int:
         optimum_value=bf.value,
         title=f"{spec.name}: mean return over {args.samples} episodes",
     )
-    if args.noise and args.task != "contour":
+    from activetouch.tasks.perception import FocalPerceptionTask
+
+    if args.noise and isinstance(task, FocalPerceptionTask):
         plots.noise_levels(
             task, float(bf.theta[0]), np.linspace(lo[1], hi[1], 81), out / "noise-levels.png", rng
         )
@@ -661,7 +688,7 @@ def build_parser() -> argparse.ArgumentParser:
             "The arm returns to its safe pose on exit."
         ),
     )
-    collect.add_argument("task", choices=("curvature", "orientation"), help="whose protocol")
+    collect.add_argument("task", choices=_task_names(bench=True), help="whose protocol")
     collect.add_argument("--out", type=Path, required=True, help="the dataset to write (.npz)")
     collect.add_argument(
         "--positions",
@@ -694,10 +721,10 @@ def build_parser() -> argparse.ArgumentParser:
             "runs on a rig (--robot, --camera, --rig), the agent fitted on --train taps."
         ),
     )
-    learn.add_argument("task", nargs="?", choices=TASK_NAMES, help="the learning problem")
+    learn.add_argument("task", nargs="?", choices=_task_names(), help="the learning problem")
     learn.add_argument(
         "--optimiser",
-        help="e.g. bayes-ucb, bayes-ei, bayes-pi, xnes, snes, ce, reinforce, xges2, sges2, cmaes",
+        help="a registered optimiser (e.g. bayes-ucb, bayes-ei, xnes, snes, cmaes) or module:Class",
     )
     learn.add_argument(
         "--trials", type=_integer(1), help="trials per run (BO: incl. --init; default 100)"
@@ -750,7 +777,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="the brute-force objective surface of a task",
         description="Mean return over a grid of policy parameters (figures 4.2 and 4.13).",
     )
-    surface.add_argument("task", choices=TASK_NAMES, help="the learning problem")
+    surface.add_argument("task", choices=_task_names(), help="the learning problem")
     surface.add_argument(
         "--grid",
         type=_grid_argument,

@@ -9,7 +9,12 @@ import numpy as np
 
 from activetouch.actions import Move
 from activetouch.beliefs import AgentState, GridAxis, GridBelief
-from activetouch.estimators.base import MotionModel, ObservationModel, StateEstimator
+from activetouch.estimators.base import (
+    MotionModel,
+    ObservationModel,
+    StateEstimator,
+    check_generator,
+)
 from activetouch.estimators.translation import Translation
 
 
@@ -63,6 +68,7 @@ class HistogramFilter(StateEstimator):
         self._steps = 0
 
     def reset(self, rng: np.random.Generator | None = None) -> None:
+        check_generator(rng, type(self).__name__)
         self._belief = GridBelief(self.axes)
         self._steps = 0
 

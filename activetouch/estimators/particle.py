@@ -13,6 +13,7 @@ from activetouch.estimators.base import (
     MotionModel,
     ObservationModel,
     StateEstimator,
+    check_generator,
     check_observation,
 )
 from activetouch.estimators.kld import KLDSampling
@@ -191,12 +192,7 @@ class ParticleFilter(StateEstimator):
 
     def reset(self, rng: np.random.Generator | None = None) -> None:
         """Draw the prior particles (equally weighted) from ``rng``, which the filter keeps."""
-        if not isinstance(rng, np.random.Generator):
-            raise TypeError(
-                "a particle filter draws its particles from a numpy.random.Generator: "
-                f"call reset(rng), got {type(rng).__name__}"
-            )
-        self._rng = rng
+        self._rng = rng = check_generator(rng, type(self).__name__)
         if self.fixed_prior is None:
             self._belief = self._draw_prior(rng)
         else:

@@ -19,6 +19,7 @@ from activetouch.hardware.collect_checkpoint import (
     protocol_digest,
 )
 from activetouch.hardware.rig import RigConfig
+from activetouch.tasks.registry import task_definition
 
 PARTS = ("train", "test")
 """What a collection is for; the simulated tip's noise seed differs between them."""
@@ -82,8 +83,9 @@ def collect_dataset(
 
     Parameters
     ----------
-    task : {"curvature", "orientation"}
-        Whose protocol to run (the rig's bench of that name).
+    task : str
+        A registered task with a rig bench (its definition's ``bench``):
+        whose protocol to run.
     config : RigConfig
         The rig.
     out : path
@@ -118,7 +120,7 @@ def collect_dataset(
     if out.exists():
         raise FileExistsError(f"{out} exists; collect into a new file (nothing was moved)")
     address, source = devices(config, robot, camera)
-    bench = config.bench(task)
+    bench = config.bench(task_definition(task).bench or task)
     try:
         protocol = bench.protocol(positions, classes)
     except ValueError as exc:

@@ -22,6 +22,7 @@ from activetouch.experiments.task_spec import TaskSpec
 from activetouch.search import Bounds, SearchResult, make_optimiser, optimise
 from activetouch.search.loop import log_header
 from activetouch.search.trial_log import TrialLog
+from activetouch.tasks.task import Task
 from activetouch.threads import limited_threads, one_thread_in_workers
 
 __all__ = ["LearnSummary", "RunResult", "learn", "learning_config", "load_config"]
@@ -378,7 +379,7 @@ def _run(
     start = time.perf_counter()
     result = _search(spec, config, out, run, None if bar is None else partial(bar.trials, run))
     task = spec.task
-    n_eval = config["evaluate"] or (20_000 if getattr(task, "vectorised", False) else 100)
+    n_eval = config["evaluate"] or (20_000 if isinstance(task, Task) and task.vectorised else 100)
     rec = result.recommendation
     rng = np.random.default_rng(_seed(config["seed"], run, 2))
     if bar is not None:
