@@ -39,7 +39,7 @@ class BristolRecording:
         Two "frames" per tap, ``(n, 2, pins, 2)`` pixels: the reference
         layout, then the pins at the bottom of the tap, each matched to its
         reference pin; labels ``pose_1..6``, ``move_1..6`` (mm, degrees) and
-        ``row`` (the tap's row of ``targets.csv``).
+        ``row`` (the tap's row of ``targets.csv``, from 0).
     images : ndarray of uint8, shape (n, h, w)
         The binarised frames with everything outside the pins' disk (the
         dome's rim, noise blobs) blacked out.
@@ -146,8 +146,9 @@ def _rim(frames: np.ndarray, blob_area: float) -> tuple[np.ndarray, float]:
     return np.array([(w - 1) / 2, (h - 1) / 2]), float("inf")
 
 
-def _process(folder: Path, layout: PinLayout | None) -> dict[str, np.ndarray]:
+def _process(folder: Path, layout: PinLayout | None, rows: np.ndarray) -> dict[str, np.ndarray]:
     names, labels, column = read_targets(folder)
+    names, labels = [names[i] for i in rows], {k: v[rows] for k, v in labels.items()}
     frames = _read_frames(folder, names)
     _, areas = find_blobs(frames[0])
     blob_area = float(np.median(areas)) if areas.size else 1.0
@@ -177,12 +178,14 @@ def _process(folder: Path, layout: PinLayout | None) -> dict[str, np.ndarray]:
         "reference": fitted.reference,
         "gate": np.array(fitted.gate),
         "column": np.array(column),
+        "rows": rows,
         **{"label__" + k: v for k, v in labels.items()},
     }
 
 
-def _cache_key(folder: Path, layout: PinLayout | None) -> str:
+def _cache_key(folder: Path, layout: PinLayout | None, rows: np.ndarray) -> str:
     h = hashlib.sha256(str(_CACHE_VERSION).encode())
+    h.update(np.ascontiguousarray(rows, dtype=np.int64).tobytes())
     h.update(str(folder.resolve()).encode())
     targets = folder / "targets.csv"
     h.update(targets.read_bytes() if targets.is_file() else b"")
@@ -199,6 +202,7 @@ def read_bristol(
     folder: str | os.PathLike,
     layout: PinLayout | None = None,
     cache: str | os.PathLike | bool | None = None,
+    rows: slice | np.ndarray | None = None,
 ) -> BristolRecording:
     """Read a Bristol tactile data set: frames, ``targets.csv`` (poses) and ``meta.json``.
 
@@ -222,6 +226,9 @@ def read_bristol(
         is fitted afresh.
     cache : path or bool, optional
         Cache directory; ``False`` reads without a cache.
+    rows : slice or array of int, optional
+        Read only these rows of ``targets.csv`` (e.g. ``slice(0, None, 5)``
+        for every fifth tap); all by default.
 
     Returns
     -------
@@ -242,12 +249,15 @@ def read_bristol(
         meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise DatasetError(f"{meta_path} is not valid JSON: {exc}") from None
-    read_targets(folder)  # a bad folder fails here, before any cache is looked at
+    n = len(read_targets(folder)[0])  # a bad folder fails here, before any cache is looked at
+    picked = np.arange(n)[rows] if rows is not None else np.arange(n)
+    if picked.size == 0:
+        raise DatasetError(f"rows {rows!r} select no taps of {folder / 'targets.csv'} ({n} rows)")
     arrays = None
     path = None
     if cache is not False:
         directory = cache_dir(None if cache in (None, True) else cache)
-        path = directory / f"bristol-{_cache_key(folder, layout)}.npz"
+        path = directory / f"bristol-{_cache_key(folder, layout, picked)}.npz"
         if path.is_file():
             try:
                 with np.load(path, allow_pickle=False) as z:
@@ -255,7 +265,7 @@ def read_bristol(
             except (ValueError, OSError, EOFError):
                 path.unlink()  # a corrupt cache entry is rebuilt, never trusted
     if arrays is None:
-        arrays = _process(folder, layout)
+        arrays = _process(folder, layout, picked)
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
             partial = path.with_name(f"{path.stem}.{os.getpid()}.tmp")
@@ -263,7 +273,7 @@ def read_bristol(
                 np.savez(fh, **arrays)
             os.replace(partial, path)
     labels = {k[len("label__") :]: v for k, v in arrays.items() if k.startswith("label__")}
-    labels["row"] = np.arange(len(arrays["pins"]))
+    labels["row"] = arrays["rows"]
     ref = arrays["reference"]
     taps = np.stack([np.broadcast_to(ref, arrays["pins"].shape), arrays["pins"]], axis=1)
     meta = {**meta, "frame_column": str(arrays["column"]), "source": str(folder)}

@@ -1,0 +1,319 @@
+"""The edge task on a real TacTip: edge angle (36 classes) and position from random-pose taps."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from activetouch.beliefs import GridAxis
+from activetouch.data import TapDataset
+from activetouch.datasets.bristol import BristolRecording
+from activetouch.datasets.embedding import PoseEmbedding
+from activetouch.datasets.features import PinDisplacements, TapFeatures
+from activetouch.datasets.pose_error import angle_class, angle_difference
+from activetouch.estimators import HistogramFilter, StateEstimator
+from activetouch.estimators.grid_marginal import MarginalGridLikelihood
+from activetouch.policies import ActiveFocal
+from activetouch.tasks.agents import NeuralAgent, NeuralConfig, ParticleAgent
+from activetouch.tasks.datasets import TaskData
+from activetouch.tasks.episode import Episode, run_episode
+from activetouch.tasks.perception import Surface
+from activetouch.tasks.pose_replay import PoseReplayWorld
+from activetouch.tasks.replay import ReplayTap, TabulatedLikelihood
+from activetouch.tasks.reward import bayes_risk_return, check_cost
+from activetouch.tasks.theta import check_thetas
+
+EstimatorSpec = str | Callable[["EdgeTask"], StateEstimator]
+
+
+class EdgeTask:
+    """Edge angle and position from a real TacTip's random-pose taps, with an active focal policy.
+
+    The training recording fits the tap features (by default a learned
+    :class:`~activetouch.datasets.embedding.PoseEmbedding` of the matched pin
+    displacements) and a neural observation model of them (appendix B:
+    :func:`~activetouch.tasks.agents.train_likelihood` over angle x
+    position, the depth left to the noise); the test recording is replayed
+    by a :class:`~activetouch.tasks.pose_replay.PoseReplayWorld`. The
+    estimator is a histogram filter over position cells x 36 angle classes
+    of 10 degrees (each class's likelihood the mean over angles inside it,
+    :class:`~activetouch.estimators.grid_marginal.MarginalGridLikelihood`),
+    or the particle filter of appendix B over both as continuous variables.
+    The policy is :class:`~activetouch.policies.ActiveFocal` with ``theta =
+    (threshold, focal point mm)``; the return is ``-(c T + e)``, with ``e``
+    whether the decided angle's 10-degree class is wrong.
+
+    Parameters
+    ----------
+    train, test : BristolRecording
+        Fit on one, replay the other (another session, or a split of one).
+    c : float
+        Cost of one tap relative to one error.
+    features : TapFeatures, optional
+        The tap features (fitted on ``train``).
+    where, what : str
+        The labels of the position across the edge (mm) and the edge angle (degrees).
+    spacing : float
+        Width of the filter's position cells, mm.
+    threshold_bounds, focal_bounds : (float, float)
+        The policy box; focal points over the recorded positions by default.
+    max_steps : int
+        Taps after which a decision is forced.
+    estimator : {"histogram", "particle"} or callable
+        ``callable(task) -> StateEstimator`` for any other.
+    replay_k : int
+        A tap is drawn from the ``k`` recordings nearest the pose.
+    where_scale, what_scale : float
+        Pose distance of the replay: ``where_scale`` mm counts as ``what_scale`` degrees.
+    sub_angles : int
+        Angles per class averaged by the histogram filter's likelihood.
+    training : NeuralConfig, optional
+        How the neural observation model trains.
+    cache : path, optional
+        Where trained models are kept.
+    """
+
+    what_period = 360.0
+    """The angle's period, degrees."""
+
+    param_names = ("threshold", "focal_point")
+    where_name, what_name = "position", "angle"
+
+    def __init__(
+        self,
+        train: BristolRecording,
+        test: BristolRecording,
+        c: float = 0.01,
+        features: TapFeatures | None = None,
+        where: str = "pose_2",
+        what: str = "pose_6",
+        spacing: float = 0.5,
+        threshold_bounds: tuple[float, float] = (0.3, 0.999),
+        focal_bounds: tuple[float, float] | None = None,
+        max_steps: int = 10,
+        estimator: EstimatorSpec = "histogram",
+        replay_k: int = 1,
+        where_scale: float = 1.0,
+        what_scale: float = 10.0,
+        sub_angles: int = 5,
+        training: NeuralConfig | None = None,
+        cache: str | os.PathLike | None = None,
+    ) -> None:
+        self.c = check_cost(c)
+        if int(max_steps) < 1:
+            raise ValueError(f"max_steps must be >= 1, got {max_steps}")
+        self.max_steps = int(max_steps)
+        self.cache = cache
+        self.recordings = (train, test)
+        self.feature_map = features or PoseEmbedding(
+            PinDisplacements(), (where, what), {what: 360.0}, cache=cache
+        )
+        self._features = {"train": self.feature_map.fit_transform(train)}
+        self._features["test"] = self.feature_map.transform(test)
+        self.data = TaskData(
+            self._relabelled(train, where, what), None, self._relabelled(test, where, what)
+        )
+        positions = self.data.train.label("position")
+        self.where_range = (float(positions.min()), float(positions.max()))
+        lo, hi = self.where_range
+        cells = max(1, int(np.ceil((hi - lo) / spacing - 1e-9)))
+        self.spacing = (hi - lo) / cells
+        self.where_axis = GridAxis("position", lo + self.spacing * (np.arange(cells) + 0.5))
+        self.what_axis = GridAxis("angle", 5.0 + 10.0 * np.arange(36))
+        fb = self.where_range if focal_bounds is None else focal_bounds
+        self.param_bounds = (
+            np.array([threshold_bounds[0], fb[0]], float),
+            np.array([threshold_bounds[1], fb[1]], float),
+        )
+        if not (0 < self.param_bounds[0][0] < self.param_bounds[1][0] <= 1):
+            raise ValueError(f"threshold bounds need 0 < low < high <= 1, got {threshold_bounds}")
+        self._neural = NeuralAgent(training=training or NeuralConfig(hidden_sizes=(32,)))
+        self.model = self._neural.likelihood(self)
+        """The neural observation model (angle, position) -> features, trained on ``train``."""
+        offsets = 10.0 * ((np.arange(int(sub_angles)) + 0.5) / int(sub_angles) - 0.5)
+        self.grid_model = MarginalGridLikelihood(
+            self.model, (self.where_axis, self.what_axis), {"angle": offsets}
+        )
+        self.world = PoseReplayWorld(
+            self.data.test.label("position"),
+            self.data.test.label("angle"),
+            self._features["test"],
+            "position",
+            "angle",
+            where_scale,
+            what_scale,
+            replay_k,
+        )
+        self.table = self.grid_model.log_likelihood_table(self._features["test"])
+        self.observation_model = TabulatedLikelihood(self.grid_model, self.table)
+        self._estimator_spec = estimator
+        if estimator == "histogram":
+            self.agent: Callable[[EdgeTask], StateEstimator] = lambda task: HistogramFilter(
+                (task.where_axis, task.what_axis), task.observation_model
+            )
+        elif estimator == "particle":
+            self.agent = ParticleAgent(training=self._neural.training, initial_particles=20000)
+        elif callable(estimator):
+            self.agent = estimator
+        else:
+            raise ValueError(
+                f"estimator must be 'histogram', 'particle' or a callable, got {estimator!r}"
+            )
+
+    @staticmethod
+    def _relabelled(rec: BristolRecording, where: str, what: str) -> TapDataset:
+        ds = rec.dataset
+        labels = {"position": ds.label(where), "angle": ds.label(what), "row": ds.label("row")}
+        return TapDataset(ds.taps, labels, ds.metadata)
+
+    def features(self, dataset: TapDataset) -> np.ndarray:
+        """The features of the task's training or test taps (as fitted on the training taps)."""
+        for part in ("train", "test"):
+            if dataset is getattr(self.data, part):
+                return self._features[part]
+        raise ValueError("EdgeTask.features knows the task's own training and test taps only")
+
+    def __repr__(self) -> str:
+        lo, hi = self.param_bounds
+        n_train, n_test = (len(r) for r in self.recordings)
+        name = self._estimator_spec if isinstance(self._estimator_spec, str) else "callable"
+        return (
+            f"EdgeTask(c={self.c:g}, estimator={name!r}, max_steps={self.max_steps}, "
+            f"bounds={lo.tolist()}..{hi.tolist()}, taps={n_train}+{n_test}, "
+            f"features={type(self.feature_map).__name__})"
+        )
+
+    # -- the agent -------------------------------------------------------------
+    def policy(self, theta: ArrayLike) -> ActiveFocal:
+        """The active focal policy of ``theta = (threshold, focal point mm)``."""
+        t = self.check_thetas(np.asarray(theta, dtype=float).reshape(1, -1))[0]
+        resolution = self.spacing if self._estimator_spec == "histogram" else None
+        return ActiveFocal(t[0], t[1], "position", "angle", self.max_steps, resolution)
+
+    def estimator(self) -> StateEstimator:
+        """A fresh state estimator for one episode."""
+        return self.agent(self)
+
+    def check_thetas(self, thetas: ArrayLike) -> np.ndarray:
+        """``thetas`` as an (n, 2) array inside the bounds, or ``ValueError``."""
+        return check_thetas(thetas, self.param_bounds, self.param_names)
+
+    # -- episodes --------------------------------------------------------------
+    def episode(self, theta: ArrayLike, rng: np.random.Generator) -> Episode:
+        """One episode on the replayed test taps."""
+        return run_episode(self.world, self.estimator(), self.policy(theta), rng, self.max_steps)
+
+    @staticmethod
+    def correct(episode: Episode) -> bool:
+        """Whether the decided angle lies in the true angle's 10-degree class."""
+        truth = episode.true_states[-1]["angle"]
+        return bool(angle_class(episode.decision.estimate["angle"]) == angle_class(truth))
+
+    def episode_return(self, episode: Episode) -> float:
+        """``-(c T + e)`` of one episode."""
+        return float(bayes_risk_return(episode.taps, self.correct(episode), self.c))
+
+    def objective(self, theta: ArrayLike, rng: np.random.Generator) -> float:
+        """The return of one episode with policy ``theta`` (to maximise)."""
+        return self.episode_return(self.episode(theta, rng))
+
+    __call__ = objective
+
+    def returns(self, thetas: ArrayLike, rng: np.random.Generator) -> np.ndarray:
+        """One episode's return per row of ``thetas`` (n, 2)."""
+        return np.array([self.objective(t, rng) for t in self.check_thetas(thetas)])
+
+    def batch(self, thetas: ArrayLike, rngs: list[list[np.random.Generator]]) -> np.ndarray:
+        """Returns of ``samples`` episodes per candidate, ``rngs[i][s]`` driving each."""
+        t = self.check_thetas(thetas)
+        if len(rngs) != len(t) or len({len(r) for r in rngs}) > 1:
+            raise ValueError(f"need one equally long generator list per candidate ({len(t)})")
+        return np.array(
+            [[self.objective(row, g) for g in gens] for row, gens in zip(t, rngs, strict=True)]
+        )
+
+    def surface(
+        self, thresholds: ArrayLike, focal_points: ArrayLike, samples: int, rng: np.random.Generator
+    ) -> Surface:
+        """Mean and spread of the return over a grid of policies (brute force)."""
+        thr, foc = np.asarray(thresholds, float), np.asarray(focal_points, float)
+        if samples < 1:
+            raise ValueError("samples must be >= 1")
+        r = np.array(
+            [[[self.objective([a, b], rng) for _ in range(samples)] for b in foc] for a in thr]
+        )
+        return Surface(thr, foc, r.mean(axis=2), r.std(axis=2), samples)
+
+    # -- accuracy ----------------------------------------------------------------
+    def estimate(self, estimator: StateEstimator) -> tuple[float, float]:
+        """(position mm, angle degrees) of an estimator: the posterior mean.
+
+        For the histogram filter the mean of the position marginal and the
+        circular mean of the angle marginal; for the particle filter its
+        weighted (circular) mean.
+        """
+        belief = estimator.belief
+        if hasattr(belief, "marginal"):
+            p = belief.marginal("position")
+            a = belief.marginal("angle")
+            phi = np.radians(self.what_axis.values)
+            ang = np.degrees(np.arctan2((a * np.sin(phi)).sum(), (a * np.cos(phi)).sum()))
+            return float(p @ self.where_axis.values), float(ang)
+        mean = belief.mean()
+        return float(mean["position"]), float(mean["angle"])
+
+    def per_tap(
+        self, theta: ArrayLike, episodes: int, rng: np.random.Generator, taps: int | None = None
+    ) -> dict[str, np.ndarray]:
+        """Errors after each of ``taps`` taps of episodes that never stop early.
+
+        The policy moves to its focal point after every tap (its threshold is
+        ignored). Returns arrays of shape (episodes, taps): ``position_error``
+        (mm), ``angle_error`` (degrees, signed), ``class_offset`` (estimated
+        minus true class, in -18..17) and the estimates' ``map_class_offset``
+        of the estimator's own summary.
+        """
+        taps = self.max_steps if taps is None else int(taps)
+        policy = self.policy(theta)
+        out = {k: np.empty((episodes, taps)) for k in ("position_error", "angle_error")}
+        out["class_offset"] = np.empty((episodes, taps), dtype=int)
+        out["map_class_offset"] = np.empty((episodes, taps), dtype=int)
+        for e in range(episodes):
+            f = self.estimator()
+            f.reset(rng)
+            z = self.world.reset(rng)
+            for t in range(taps):
+                f.update(z)
+                truth = self.world.true_state
+                pos, ang = self.estimate(f)
+                summary = f.summary().estimate
+                out["position_error"][e, t] = pos - truth["position"]
+                out["angle_error"][e, t] = angle_difference(ang, truth["angle"])
+                for key, a in (("class_offset", ang), ("map_class_offset", summary["angle"])):
+                    k = (angle_class(a) - angle_class(truth["angle"])) % 36
+                    out[key][e, t] = (k + 18) % 36 - 18
+                if t + 1 < taps:
+                    action = policy.next_move(f.summary())
+                    z = self.world.act(action)
+                    f.predict(action)
+        return out
+
+    def single_tap(self, estimator: StateEstimator | None = None) -> dict[str, np.ndarray]:
+        """Each test tap's posterior-mean (position mm, angle degrees) after that one tap alone."""
+        pos, ang = np.empty(len(self.table)), np.empty(len(self.table))
+        rng = np.random.default_rng(0)
+        for i, z in enumerate(self._features["test"]):
+            f = self.estimator() if estimator is None else estimator
+            f.reset(rng)
+            f.update(ReplayTap(z, i))
+            pos[i], ang[i] = self.estimate(f)
+        return {"position": pos, "angle": ang}
+
+
+def edge_task(train: BristolRecording, test: BristolRecording, **options: Any) -> EdgeTask:
+    """An :class:`EdgeTask` (the registry's constructor)."""
+    return EdgeTask(train, test, **options)
