@@ -48,7 +48,8 @@ def cnn_pose(train, test, epochs, size, seed):
     torch.manual_seed(seed)
 
     def frames(rec):
-        x = np.stack([cv2.resize(f, (size, size), interpolation=cv2.INTER_AREA) for f in rec.images])
+        small = [cv2.resize(f, (size, size), interpolation=cv2.INTER_AREA) for f in rec.images]
+        x = np.stack(small)
         return torch.tensor(x[:, None] / 255.0, dtype=torch.float32)
 
     def targets(rec):
@@ -59,7 +60,7 @@ def cnn_pose(train, test, epochs, size, seed):
     xs, ys, xt = frames(train), targets(train), frames(test)
     c = 16
     layers = []
-    for i, (a, b) in enumerate([(1, c), (c, c), (c, 2 * c), (2 * c, 2 * c)]):
+    for a, b in [(1, c), (c, c), (c, 2 * c), (2 * c, 2 * c)]:
         layers += [torch.nn.Conv2d(a, b, 3, padding=1), torch.nn.BatchNorm2d(b), torch.nn.ReLU()]
         layers += [torch.nn.MaxPool2d(2)]
     flat = 2 * c * (size // 16) ** 2
@@ -98,7 +99,8 @@ def main(argv=None) -> None:
     rng = np.random.default_rng(args.seed)
     rows = {}
     pick = rng.integers(len(train), size=len(test))
-    rows["chance"] = pose_scores(pos[pick], ang[pick], *truth)
+    # chance: the training taps' mean position and a random training angle
+    rows["chance"] = pose_scores(np.full(len(test), pos.mean()), ang[pick], *truth)
     img = ImageFeatures(32, components=100)
     rows["image 32x32 -> PCA 100 -> 5-NN"] = pose_scores(
         *knn_pose(img.fit_transform(train), pos, ang, img.transform(test)), *truth

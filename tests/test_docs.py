@@ -10,6 +10,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 TUTORIALS = [ROOT / "README.md", *sorted((ROOT / "docs" / "tutorials").glob("*.md"))]
 FENCE = re.compile(r"^```python\n(.*?)^```", re.S | re.M)
+NEEDS = re.compile(r"<!-- needs data: (\S+) -->")  # a tutorial on data that may be absent
 
 
 @pytest.mark.parametrize("path", TUTORIALS, ids=[p.name for p in TUTORIALS])
@@ -24,6 +25,9 @@ def test_tutorial_runs(path, tmp_path, monkeypatch):
     if shared.is_dir():
         (tmp_path / "shared").symlink_to(shared)
     monkeypatch.chdir(work)
+    for need in NEEDS.findall(path.read_text()):
+        if not (work / need).exists():
+            pytest.skip(f"{path.name} needs {need}, which is not there")
     namespace = {"__name__": "__tutorial__"}
     for i, code in enumerate(blocks):
         try:

@@ -9,9 +9,10 @@ from typing import Any
 import numpy as np
 
 from activetouch.tasks.contour import ContourTask
+from activetouch.tasks.edge import EdgeTask, edge_task
 from activetouch.tasks.perception import CurvatureTask, OrientationTask
 
-TASKS = ("curvature", "orientation", "contour")
+TASKS = ("curvature", "orientation", "contour", "edge")
 """Task names accepted by :func:`make_task` and the command line."""
 
 
@@ -22,13 +23,15 @@ def make_task(
     seed: int = 0,
     cache: str | os.PathLike | None = None,
     **options: Any,
-) -> CurvatureTask | OrientationTask | ContourTask:
+) -> CurvatureTask | OrientationTask | ContourTask | EdgeTask:
     """Build a task by name.
 
     Parameters
     ----------
-    name : {"curvature", "orientation", "contour"}
-        Section 4.1, 4.2 or 4.3 of the dissertation.
+    name : {"curvature", "orientation", "contour", "edge"}
+        Section 4.1, 4.2 or 4.3 of the dissertation, or the edge task on
+        real TacTip taps (:func:`~activetouch.tasks.edge.edge_task`: ``seed``
+        is its split seed, ``folder=`` its data).
     c : float
         Decision-time cost of the perception tasks (ignored by contour).
     weights : (a, b, g)
@@ -45,7 +48,7 @@ def make_task(
     >>> make_task("pouring")
     Traceback (most recent call last):
     ...
-    ValueError: unknown task 'pouring'; choose from curvature, orientation, contour
+    ValueError: unknown task 'pouring'; choose from curvature, orientation, contour, edge
     """
     if name == "curvature":
         return CurvatureTask(c=c, seed=seed, cache=cache, **options)
@@ -54,6 +57,8 @@ def make_task(
     if name == "contour":
         a, b, g = weights
         return ContourTask(a=a, b=b, g=g, seed=seed, cache=cache, **options)
+    if name == "edge":
+        return edge_task(c=c, seed=seed, cache=cache, **options)
     raise ValueError(f"unknown task {name!r}; choose from {', '.join(TASKS)}")
 
 

@@ -4,17 +4,18 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from activetouch.beliefs import GridAxis
+from activetouch.beliefs import GridAxis, GridBelief
 from activetouch.data import TapDataset
-from activetouch.datasets.bristol import BristolRecording
+from activetouch.datasets.bristol import BristolRecording, read_bristol
 from activetouch.datasets.embedding import PoseEmbedding
 from activetouch.datasets.features import PinDisplacements, TapFeatures
-from activetouch.datasets.pose_error import angle_class, angle_difference
+from activetouch.datasets.pose_error import angle_class, angle_difference, random_split
 from activetouch.estimators import HistogramFilter, StateEstimator
 from activetouch.estimators.grid_marginal import MarginalGridLikelihood
 from activetouch.policies import ActiveFocal
@@ -96,14 +97,18 @@ class EdgeTask:
         focal_bounds: tuple[float, float] | None = None,
         max_steps: int = 10,
         estimator: EstimatorSpec = "histogram",
-        replay_k: int = 1,
+        replay_k: int = 4,
         where_scale: float = 1.0,
-        what_scale: float = 10.0,
+        what_scale: float = 5.0,
         sub_angles: int = 5,
         training: NeuralConfig | None = None,
         cache: str | os.PathLike | None = None,
     ) -> None:
         self.c = check_cost(c)
+        if not (estimator in ("histogram", "particle") or callable(estimator)):
+            raise ValueError(
+                f"estimator must be 'histogram', 'particle' or a callable, got {estimator!r}"
+            )
         if int(max_steps) < 1:
             raise ValueError(f"max_steps must be >= 1, got {max_steps}")
         self.max_steps = int(max_steps)
@@ -157,12 +162,8 @@ class EdgeTask:
             )
         elif estimator == "particle":
             self.agent = ParticleAgent(training=self._neural.training, initial_particles=20000)
-        elif callable(estimator):
-            self.agent = estimator
         else:
-            raise ValueError(
-                f"estimator must be 'histogram', 'particle' or a callable, got {estimator!r}"
-            )
+            self.agent = estimator
 
     @staticmethod
     def _relabelled(rec: BristolRecording, where: str, what: str) -> TapDataset:
@@ -257,7 +258,7 @@ class EdgeTask:
         weighted (circular) mean.
         """
         belief = estimator.belief
-        if hasattr(belief, "marginal"):
+        if isinstance(belief, GridBelief):
             p = belief.marginal("position")
             a = belief.marginal("angle")
             phi = np.radians(self.what_axis.values)
@@ -314,6 +315,50 @@ class EdgeTask:
         return {"position": pos, "angle": ang}
 
 
-def edge_task(train: BristolRecording, test: BristolRecording, **options: Any) -> EdgeTask:
-    """An :class:`EdgeTask` (the registry's constructor)."""
-    return EdgeTask(train, test, **options)
+def default_folder() -> Path:
+    """The real edge taps: ``$ACTIVETOUCH_SHARED/data/real-tactip/edge_2d/tap_train``.
+
+    Without ``ACTIVETOUCH_SHARED``, ``../shared`` beside the project root.
+    """
+    root = Path(__file__).resolve().parents[2] / ".." / "shared"
+    shared = Path(os.environ.get("ACTIVETOUCH_SHARED", root))
+    return shared / "data" / "real-tactip" / "edge_2d" / "tap_train"
+
+
+def edge_task(
+    folder: str | os.PathLike | None = None,
+    test_folder: str | os.PathLike | None = None,
+    c: float = 0.01,
+    seed: int = 0,
+    cache: str | os.PathLike | None = None,
+    test_fraction: float = 0.2,
+    rows: slice | None = None,
+    **options: Any,
+) -> EdgeTask:
+    """An :class:`EdgeTask` from Bristol-format folders (the task registry's constructor).
+
+    Parameters
+    ----------
+    folder : path, optional
+        The training session (:func:`default_folder` by default).
+    test_folder : path, optional
+        A second session to replay (its pins matched to the first's layout);
+        without it, a random split of ``folder`` with seed ``seed``, so that
+        every angle is represented in both parts.
+    c, cache, **options
+        See :class:`EdgeTask`.
+    seed : int
+        Seed of the split.
+    test_fraction : float
+        Share of ``folder`` replayed when there is no ``test_folder``.
+    rows : slice, optional
+        Use only these rows of each ``targets.csv`` (a quick look).
+    """
+    folder = default_folder() if folder is None else Path(folder)
+    train = read_bristol(folder, cache=cache, rows=rows)
+    if test_folder is None:
+        tr, te = random_split(len(train), test_fraction, seed)
+        train, test = train.subset(tr), train.subset(te)
+    else:
+        test = read_bristol(test_folder, layout=train.layout, cache=cache, rows=rows)
+    return EdgeTask(train, test, c=c, cache=cache, **options)

@@ -1,0 +1,241 @@
+"""The edge task on the real TacTip taps: single-tap and per-tap accuracy, BO policy, surface.
+
+Reads ``../shared/data/real-tactip/edge_2d/tap_train`` (or ``$ACTIVETOUCH_SHARED``),
+splits it at random (``--seed``; 80% train, 20% replayed), builds
+:class:`activetouch.tasks.edge.EdgeTask` with the histogram filter and the
+particle filter, and prints: single-tap scores of each estimator's
+posterior mean; per-tap scores after 1-10 taps of episodes that tap at a
+fixed focal point; the return of the active focal policy learned by
+Bayesian optimisation against the best point of a brute-force surface.
+``--figures DIR`` also draws the figures of docs/results.md.
+
+Usage: ``python benchmarks/real_tactip_episodes.py [--seed 0] [--figures DIR] [--json FILE]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import cv2
+import matplotlib
+import numpy as np
+
+from activetouch.datasets import read_bristol
+from activetouch.datasets.bristol import read_targets
+from activetouch.datasets.pose_error import pose_scores, random_split
+from activetouch.search import Bounds, make_optimiser, optimise
+from activetouch.tasks.edge import EdgeTask
+
+SHARED = Path(
+    os.environ.get("ACTIVETOUCH_SHARED", Path(__file__).resolve().parents[1] / ".." / "shared")
+)
+FOLDER = SHARED / "data" / "real-tactip" / "edge_2d" / "tap_train"
+
+
+def tap_curve(out: dict[str, np.ndarray]) -> list[dict[str, float]]:
+    """Scores after each tap from :meth:`EdgeTask.per_tap`'s errors."""
+    rows = []
+    for t in range(out["angle_error"].shape[1]):
+        k = out["class_offset"][:, t]
+        rows.append(
+            {
+                "taps": t + 1,
+                "position_mae": float(np.abs(out["position_error"][:, t]).mean()),
+                "angle_mae": float(np.abs(out["angle_error"][:, t]).mean()),
+                "class_exact": float(np.mean(k == 0)),
+                "class_within_one": float(np.mean(np.abs(k) <= 1)),
+            }
+        )
+    return rows
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=0, help="split seed")
+    parser.add_argument("--episodes", type=int, default=200, help="episodes per curve")
+    parser.add_argument("--trials", type=int, default=30, help="BO trials")
+    parser.add_argument("--figures", type=Path, default=None, help="write figures here")
+    parser.add_argument("--json", type=Path, default=None, help="write the numbers here")
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    rec = read_bristol(FOLDER)
+    tr, te = random_split(len(rec), 0.2, args.seed)
+    train, test = rec.subset(tr), rec.subset(te)
+    truth = (test.label("pose_2"), test.label("pose_6"))
+    results: dict = {"seed": args.seed, "train": len(train), "test": len(test)}
+    pins = train.dataset.displacements()[:, 1].reshape(len(train), -1)
+    from scipy.spatial import cKDTree
+
+    _, nn = cKDTree(pins).query(test.dataset.displacements()[:, 1].reshape(len(test), -1), k=5)
+    rad = np.radians(train.label("pose_6")[nn])
+    knn_angle = np.degrees(np.arctan2(np.sin(rad).sum(1), np.cos(rad).sum(1)))
+    results["knn_pins_angle_mae"] = pose_scores(
+        train.label("pose_2")[nn].mean(1), knn_angle, *truth
+    )["angle_mae"]
+    tasks = {
+        "histogram": EdgeTask(train, test),
+        "particle": EdgeTask(train, test, estimator="particle"),
+    }
+    print(f"split seed {args.seed}: tasks built in {time.perf_counter() - t0:.0f} s", flush=True)
+    focal = [0.99, 0.0]  # per-tap curves: tap at the edge's centre line, never stop early
+    for name, task in tasks.items():
+        s = task.single_tap()
+        results[f"single_{name}"] = pose_scores(s["position"], s["angle"], *truth)
+        n = args.episodes if name == "histogram" else args.episodes // 2
+        curve = tap_curve(task.per_tap(focal, n, np.random.default_rng(args.seed + 100)))
+        results[f"curve_{name}"] = curve
+        print(name, "single tap", results[f"single_{name}"], flush=True)
+        for row in curve:
+            print(f"  {name} after {row['taps']} taps: {row}", flush=True)
+    task = tasks["histogram"]
+    bounds = Bounds(*task.param_bounds)
+    res = optimise(task, make_optimiser("bayes-ei", bounds, rng=args.seed, n_init=10),
+                   trials=args.trials, samples=10, seed=args.seed)  # fmt: skip
+    theta = res.recommendation
+    rng = np.random.default_rng(args.seed + 7)
+    learned = task.returns(np.repeat(theta[None], 400, axis=0), rng)
+    thresholds = np.array([0.5, 0.7, 0.8, 0.9, 0.95, 0.99])
+    focals = np.linspace(-5.0, 5.0, 6)
+    surface = task.surface(thresholds, focals, 40, np.random.default_rng(args.seed + 8))
+    best = surface.argmax()
+    best_returns = task.returns(np.repeat([best[:2]], 400, axis=0), rng)
+    results["policy"] = {
+        "learned_theta": theta.tolist(),
+        "learned_return": float(learned.mean()),
+        "learned_return_se": float(learned.std() / np.sqrt(learned.size)),
+        "surface_best_theta": list(best[:2]),
+        "surface_best_return_fresh": float(best_returns.mean()),
+        "surface_best_return_se": float(best_returns.std() / np.sqrt(best_returns.size)),
+        "surface_mean": surface.mean.tolist(),
+        "thresholds": thresholds.tolist(),
+        "focal_points": focals.tolist(),
+        "c": task.c,
+    }
+    print("policy", {k: v for k, v in results["policy"].items() if k != "surface_mean"})
+    print(f"total {time.perf_counter() - t0:.0f} s")
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=1))
+    if args.figures:
+        draw_figures(rec, tasks["histogram"], results, args.figures)
+
+
+def draw_figures(rec, task: EdgeTask, results: dict, folder: Path) -> None:
+    """Real frames, matched pins, a belief during an episode, per-tap curves, the surface."""
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder.mkdir(parents=True, exist_ok=True)
+    names = read_targets(rec.folder)[0]
+    angles, depth = rec.label("pose_6"), rec.label("pose_3")
+    picks = [int(np.argmin(np.abs(angles - a) + 10 * (depth < 4.5))) for a in (-120, 0, 90)]
+    fig, ax = plt.subplots(2, 3, figsize=(9, 6.2))
+    for j, i in enumerate(picks):
+        raw = cv2.imread(str(rec.folder / "images" / names[i]), cv2.IMREAD_GRAYSCALE)
+        ax[0, j].imshow(raw, cmap="gray")
+        ax[0, j].set_title(
+            f"{names[i]}: angle {angles[i]:.0f} deg\nposition {rec.label('pose_2')[i]:.1f} mm, "
+            f"depth {depth[i]:.1f} mm",
+            fontsize=8,
+        )
+        ax[1, j].imshow(rec.images[i], cmap="gray")
+        ax[1, j].set_title("rim masked", fontsize=8)
+    for a in ax.ravel():
+        a.set_xlabel("x (px)", fontsize=7)
+        a.set_ylabel("y (px)", fontsize=7)
+        a.tick_params(labelsize=6)
+    fig.suptitle("Real TacTip frames (128 x 128, binarised by the rig) and the pins' disk")
+    fig.tight_layout()
+    fig.savefig(folder / "frames.png", dpi=110)
+    plt.close(fig)
+
+    i = picks[1]
+    ref, pins = rec.dataset.taps[i, 0], rec.dataset.taps[i, 1]
+    found = rec.found[i]
+    fig, ax = plt.subplots(figsize=(6.4, 6))
+    ax.imshow(rec.images[i], cmap="gray", alpha=0.5)
+    ax.plot(*ref.T, "o", ms=2.5, color="tab:blue", label=f"reference layout ({len(ref)} pins)")
+    d = (pins - ref) * 5
+    ax.quiver(*ref.T, d[:, 0], -d[:, 1], color="tab:red", angles="xy", scale_units="xy",
+              scale=1, width=0.003, label="displacement x 5")  # fmt: skip
+    ax.plot(*pins[~found].T, "x", color="tab:orange", ms=6, label="no blob of its own")
+    ax.set_xlabel("x (px)")
+    ax.set_ylabel("y (px)")
+    ax.set_title(f"Matched pins of {names[i]} (angle {angles[i]:.0f} deg)")
+    ax.legend(loc="lower right", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(folder / "matched_pins.png", dpi=110)
+    plt.close(fig)
+
+    rng = np.random.default_rng(3)
+    f = task.estimator()
+    f.reset(rng)
+    z = task.world.set_state({"position": -3.0, "angle": 47.0}, rng)
+    policy = task.policy([0.99, 0.0])
+    fig, ax = plt.subplots(1, 3, figsize=(11, 3.8), sharey=True)
+    for t in range(3):
+        f.update(z)
+        p = f.belief.prob
+        lo, hi = task.where_range
+        im = ax[t].imshow(p.T, origin="lower", aspect="auto", cmap="viridis",
+                          extent=[lo, hi, 0, 360])  # fmt: skip
+        truth = task.world.true_state
+        ax[t].plot(truth["position"], truth["angle"] % 360, "r+", ms=12, label="true state")
+        ax[t].set_title(f"after tap {t + 1} at {truth['position']:.1f} mm", fontsize=9)
+        ax[t].set_xlabel("position across the edge (mm)")
+        fig.colorbar(im, ax=ax[t], label="probability")
+        if t < 2:
+            move = policy.next_move(f.summary())
+            z = task.world.act(move)
+            f.predict(move)
+    ax[0].set_ylabel("edge angle (deg)")
+    ax[0].legend(loc="upper right", fontsize=7)
+    fig.suptitle("Histogram-filter belief over (position, angle class), real replayed taps")
+    fig.tight_layout()
+    fig.savefig(folder / "belief.png", dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.6))
+    for name, style in (("histogram", "o-"), ("particle", "s--")):
+        c = results[f"curve_{name}"]
+        taps = [r["taps"] for r in c]
+        ax[0].plot(taps, [r["angle_mae"] for r in c], style, label=f"{name} filter")
+        ax[1].plot(taps, [100 * r["class_exact"] for r in c], style, label=f"{name}: exact")
+        ax[1].plot(taps, [100 * r["class_within_one"] for r in c], style, alpha=0.5,
+                   label=f"{name}: within one")  # fmt: skip
+    ax[0].axhline(results["knn_pins_angle_mae"], color="gray", ls=":", label="5-NN on pins, 1 tap")
+    ax[0].set_xlabel("taps")
+    ax[0].set_ylabel("angle MAE (deg)")
+    ax[1].set_xlabel("taps")
+    ax[1].set_ylabel("10-degree class right (%)")
+    for a in ax:
+        a.legend(fontsize=7)
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(folder / "per_tap.png", dpi=110)
+    plt.close(fig)
+
+    pol = results["policy"]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    im = ax.imshow(np.array(pol["surface_mean"]), origin="lower", aspect="auto", cmap="viridis",
+                   extent=[pol["focal_points"][0] - 1, pol["focal_points"][-1] + 1, -0.5,
+                           len(pol["thresholds"]) - 0.5])  # fmt: skip
+    ax.set_yticks(range(len(pol["thresholds"])), [f"{t:g}" for t in pol["thresholds"]])
+    ax.set_xlabel("focal point (mm across the edge)")
+    ax.set_ylabel("decision threshold")
+    fig.colorbar(im, label=f"mean return -(c T + e), c = {pol['c']:g}")
+    th, fp = pol["learned_theta"]
+    ax.plot(fp, np.interp(th, pol["thresholds"], np.arange(len(pol["thresholds"]))), "r*",
+            ms=12, label="learned by BO")  # fmt: skip
+    ax.legend(fontsize=7)
+    ax.set_title("Brute-force surface of the active focal policy (real replay)")
+    fig.tight_layout()
+    fig.savefig(folder / "surface.png", dpi=110)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()
