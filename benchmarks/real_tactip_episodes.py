@@ -83,8 +83,11 @@ def main(argv=None) -> None:
     print(f"split seed {args.seed}: tasks built in {time.perf_counter() - t0:.0f} s", flush=True)
     focal = [0.99, 0.0]  # per-tap curves: tap at the edge's centre line, never stop early
     for name, task in tasks.items():
-        s = task.single_tap()
-        results[f"single_{name}"] = pose_scores(s["position"], s["angle"], *truth)
+        count = None if name == "histogram" else args.episodes
+        s = task.single_tap(count)
+        results[f"single_{name}"] = pose_scores(
+            s["position"], s["angle"], truth[0][:count], truth[1][:count]
+        )
         n = args.episodes if name == "histogram" else args.episodes // 2
         curve = tap_curve(task.per_tap(focal, n, np.random.default_rng(args.seed + 100)))
         results[f"curve_{name}"] = curve
@@ -185,6 +188,7 @@ def draw_figures(rec, task: EdgeTask, results: dict, folder: Path) -> None:
         truth = task.world.true_state
         ax[t].plot(truth["position"], truth["angle"] % 360, "r+", ms=12, label="true state")
         ax[t].set_title(f"after tap {t + 1} at {truth['position']:.1f} mm", fontsize=9)
+        ax[t].set_ylim(truth["angle"] % 360 - 45, truth["angle"] % 360 + 45)  # where the mass is
         ax[t].set_xlabel("position across the edge (mm)")
         fig.colorbar(im, ax=ax[t], label="probability")
         if t < 2:

@@ -97,7 +97,7 @@ class EdgeTask:
         focal_bounds: tuple[float, float] | None = None,
         max_steps: int = 10,
         estimator: EstimatorSpec = "histogram",
-        replay_k: int = 4,
+        replay_k: int = 2,
         where_scale: float = 1.0,
         what_scale: float = 5.0,
         sub_angles: int = 5,
@@ -303,12 +303,20 @@ class EdgeTask:
                     f.predict(action)
         return out
 
-    def single_tap(self, estimator: StateEstimator | None = None) -> dict[str, np.ndarray]:
-        """Each test tap's posterior-mean (position mm, angle degrees) after that one tap alone."""
-        pos, ang = np.empty(len(self.table)), np.empty(len(self.table))
+    def single_tap(self, count: int | None = None) -> dict[str, np.ndarray]:
+        """Posterior-mean (position mm, angle degrees) after each test tap alone.
+
+        Parameters
+        ----------
+        count : int, optional
+            Score only the first ``count`` test taps (the particle filter takes
+            a 20,000-particle update per tap); all by default.
+        """
+        feats = self._features["test"][:count]
+        pos, ang = np.empty(len(feats)), np.empty(len(feats))
         rng = np.random.default_rng(0)
-        for i, z in enumerate(self._features["test"]):
-            f = self.estimator() if estimator is None else estimator
+        for i, z in enumerate(feats):
+            f = self.estimator()
             f.reset(rng)
             f.update(ReplayTap(z, i))
             pos[i], ang[i] = self.estimate(f)
