@@ -5,7 +5,7 @@ import pytest
 
 from activetouch.data import DatasetError
 from activetouch.datasets import bristol, read_bristol
-from conftest import POSES, SIM_GEOMETRY, write_bristol
+from conftest import POSES, REAL_ROWS, SIM_GEOMETRY, write_bristol
 
 
 def _frames(n):
@@ -109,9 +109,9 @@ def test_another_tactip_simulated(sim_edge, tmp_path):
     assert np.abs(other.layout.reference - rec.layout.reference).max() < 1.0
 
 
-def test_real_edge_subset(real_edge, tmp_path):
-    rec = read_bristol(real_edge, cache=tmp_path, rows=slice(0, None, 10))
-    assert len(rec) == 500 and rec.images.shape[1:] == (128, 128)
+def test_real_edge_subset(real_edge, real_cache):
+    rec = read_bristol(real_edge, cache=real_cache, rows=REAL_ROWS)
+    assert len(rec) == 1000 and rec.images.shape[1:] == (128, 128)
     # a 331-pin TacTip: the fitted layout holds its pins (and a few steady rim blobs)
     assert 325 <= rec.layout.n_pins <= 345
     assert rec.found.mean() > 0.99

@@ -11,6 +11,7 @@ from activetouch.datasets.pose_error import pose_scores
 from activetouch.experiments import TaskSpec, make_task
 from activetouch.tasks.agents import NeuralConfig
 from activetouch.tasks.edge import EdgeTask
+from conftest import REAL_ROWS
 
 FAST = NeuralConfig(hidden_sizes=(16,), max_iterations=300)
 
@@ -55,7 +56,7 @@ def test_episodes_returns_and_surface(sim_task):
     assert surf.mean.shape == (2, 2)
     curve = task.per_tap([0.9, 0.0], 3, rng, taps=4)
     assert curve["angle_error"].shape == (3, 4)
-    with pytest.raises(ValueError, match="threshold"):
+    with pytest.raises(ValueError, match="outside the bounds"):
         task.policy([1.5, 0.0])
 
 
@@ -67,9 +68,9 @@ def test_registered_and_picklable(sim_edge, tmp_path):
                   training=FAST, features=_embedding(tmp_path, epochs=2))  # fmt: skip
 
 
-def test_real_taps_one_tap_beats_the_baselines(real_edge, tmp_path):
+def test_real_taps_one_tap_beats_the_baselines(real_edge, real_cache):
     """A fifth of the real taps (800 train, 200 replayed): one tap's posterior mean."""
-    task = make_task("edge", folder=real_edge, rows=slice(0, None, 5), seed=0, cache=tmp_path,
+    task = make_task("edge", folder=real_edge, rows=REAL_ROWS, seed=0, cache=real_cache,
                      training=NeuralConfig(hidden_sizes=(32,), max_iterations=500))  # fmt: skip
     test = task.recordings[1]
     s = task.single_tap()

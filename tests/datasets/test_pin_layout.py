@@ -47,8 +47,9 @@ def test_fit_takes_medians_and_drops_spurious_blobs():
         frames.append(rng.permutation(p))
     layout = PinLayout.fit(frames)
     assert layout.n_pins == len(GRID)
-    ref = layout.reference[np.lexsort(layout.reference.T)]
-    np.testing.assert_allclose(ref, GRID[np.lexsort(GRID.T)], atol=0.2)
+    # every grid pin has its fitted median within 0.2 px (medians of 60 frames of 0.3 px noise)
+    gap = np.linalg.norm(GRID[:, None] - layout.reference[None], axis=2).min(axis=1)
+    assert gap.max() < 0.2
     again = PinLayout.fit([f + 2.0 for f in frames], initial=layout)
     np.testing.assert_allclose(again.reference, layout.reference + 2.0, atol=0.2)
 
