@@ -37,14 +37,9 @@ def real_edge():
     return REAL_EDGE
 
 
-@pytest.fixture(scope="session")
-def real_cache(tmp_path_factory):
-    """One cache for the real-data tests, so that they process the frames once."""
-    return tmp_path_factory.mktemp("real-edge-cache")
-
-
 REAL_ROWS = slice(0, None, 5)
-"""The real-data tests read every fifth tap (1,000)."""
+"""The real-data tests read every fifth tap (1,000), as tutorial 8 does: with the session's
+dataset cache they and the tutorial process the frames and train the models once."""
 
 
 def write_bristol(folder: Path, frames: list[np.ndarray], poses: np.ndarray, column: str) -> Path:

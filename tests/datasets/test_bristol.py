@@ -109,8 +109,8 @@ def test_another_tactip_simulated(sim_edge, tmp_path):
     assert np.abs(other.layout.reference - rec.layout.reference).max() < 1.0
 
 
-def test_real_edge_subset(real_edge, real_cache):
-    rec = read_bristol(real_edge, cache=real_cache, rows=REAL_ROWS)
+def test_real_edge_subset(real_edge):
+    rec = read_bristol(real_edge, rows=REAL_ROWS)
     assert len(rec) == 1000 and rec.images.shape[1:] == (128, 128)
     # a 331-pin TacTip: the fitted layout holds its pins (and a few steady rim blobs)
     assert 325 <= rec.layout.n_pins <= 345

@@ -68,9 +68,9 @@ def test_registered_and_picklable(sim_edge, tmp_path):
                   training=FAST, features=_embedding(tmp_path, epochs=2))  # fmt: skip
 
 
-def test_real_taps_one_tap_beats_the_baselines(real_edge, real_cache):
+def test_real_taps_one_tap_beats_the_baselines(real_edge):
     """A fifth of the real taps (800 train, 200 replayed): one tap's posterior mean."""
-    task = make_task("edge", folder=real_edge, rows=REAL_ROWS, seed=0, cache=real_cache,
+    task = make_task("edge", folder=real_edge, rows=REAL_ROWS, seed=0,
                      training=NeuralConfig(hidden_sizes=(32,), max_iterations=500))  # fmt: skip
     test = task.recordings[1]
     s = task.single_tap()
