@@ -10,6 +10,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 TUTORIALS = [ROOT / "README.md", *sorted((ROOT / "docs" / "tutorials").glob("*.md"))]
 FENCE = re.compile(r"^```python\n(.*?)^```", re.S | re.M)
+NEEDS = re.compile(r"<!-- needs data: (\S+) -->")  # a tutorial on data that may be absent
 
 
 @pytest.mark.parametrize("path", TUTORIALS, ids=[p.name for p in TUTORIALS])
@@ -20,6 +21,9 @@ def test_tutorial_runs(path, tmp_path, beside_shared, shared_data):
     # run from a scratch folder that sees the shared data where the project root does
     work = tmp_path / "work"
     beside_shared(work)
+    for need in NEEDS.findall(path.read_text()):
+        if not (work / need).exists():
+            pytest.skip(f"{path.name} needs {need}, which is not there")
     namespace = {"__name__": "__tutorial__"}
     for i, code in enumerate(blocks):
         if "../shared/" in code and not (work / ".." / "shared").is_dir():

@@ -47,7 +47,7 @@ def make_task(
     >>> make_task("pouring")
     Traceback (most recent call last):
     ...
-    ValueError: unknown task 'pouring'; choose from curvature, orientation, contour
+    ValueError: unknown task 'pouring'; choose from curvature, orientation, contour, edge
     """
     return task_definition(name).make(c=c, weights=weights, seed=seed, cache=cache, **options)
 

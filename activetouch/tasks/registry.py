@@ -34,7 +34,11 @@ from activetouch.tasks.task import Task
 ENTRY_POINT_GROUP = "activetouch.tasks"
 """The entry-point group a package declares its task definitions in."""
 
-_BUILTIN_MODULES = ("activetouch.tasks.perception", "activetouch.tasks.contour")
+_BUILTIN_MODULES = (
+    "activetouch.tasks.perception",
+    "activetouch.tasks.contour",
+    "activetouch.tasks.edge",
+)
 
 
 @dataclass(frozen=True)
