@@ -20,11 +20,13 @@ SUBPACKAGES = [
     "estimators",
     "policies",
     "tasks",
+    "datasets",
     "envs",
     "search",
     "experiments",
     "hardware",
     "hardware.sim",
+    "testing",
 ]
 
 
