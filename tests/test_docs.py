@@ -13,8 +13,22 @@ FENCE = re.compile(r"^```python\n(.*?)^```", re.S | re.M)
 NEEDS = re.compile(r"<!-- needs data: (\S+) -->")  # a tutorial on data that may be absent
 
 
+@pytest.fixture
+def registries_restored():
+    """Tasks and optimisers a tutorial registers (tutorial 07) do not outlive it."""
+    from activetouch.search.registry import optimiser_names, unregister_optimiser
+    from activetouch.tasks.registry import task_names, unregister_task
+
+    tasks, optimisers = set(task_names()), set(optimiser_names())
+    yield
+    for name in set(task_names()) - tasks:
+        unregister_task(name)
+    for name in set(optimiser_names()) - optimisers:
+        unregister_optimiser(name)
+
+
 @pytest.mark.parametrize("path", TUTORIALS, ids=[p.name for p in TUTORIALS])
-def test_tutorial_runs(path, tmp_path, beside_shared, shared_data):
+def test_tutorial_runs(path, tmp_path, beside_shared, shared_data, registries_restored):
     matplotlib.use("Agg")
     blocks = FENCE.findall(path.read_text())
     assert blocks, f"{path.name} has no python code blocks"

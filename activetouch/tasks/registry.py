@@ -19,7 +19,7 @@ True
 >>> task_definition("pouring")
 Traceback (most recent call last):
 ...
-ValueError: unknown task 'pouring'; choose from curvature, orientation, contour
+ValueError: unknown task 'pouring'; choose from curvature, orientation, contour, edge
 """
 
 from __future__ import annotations

@@ -232,7 +232,10 @@ def test_the_information_form_gives_filterpys_posterior(noise):
         for f in (fast, ref):
             f.update(z)
         a, b = fast.belief, ref.belief
-        np.testing.assert_allclose(a.means, b.means, rtol=0, atol=1e-9)
+        # means of ~40 mm: filterpy's gain comes through a 254 x 254 inverse whose last
+        # digits depend on the BLAS threads (a 1.03e-9 gap seen once in the suite), so
+        # the bound is relative at 1e-10 (0.004 um here) besides the absolute 1e-9
+        np.testing.assert_allclose(a.means, b.means, rtol=1e-10, atol=1e-9)
         # filterpy's P - K S K' cancels: P+ is 1e-5 of P when the tap is sharp, and K
         # comes through the inverse of S (condition number ~1e4), so it keeps ~7 digits
         scale = np.abs(b.covariances).max(axis=(1, 2))[:, None, None]
