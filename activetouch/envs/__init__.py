@@ -1,6 +1,6 @@
 """Gymnasium environments over the tasks (the ``gym`` extra: ``pip install activetouch[gym]``).
 
-- :class:`PerceptionEnv`: curvature or orientation; the agent state (or the
+- :class:`PerceptionEnv`: curvature, orientation or the real edge; the agent state (or the
   raw taps) in, decide or move along "where" out, the task's Bayes risk as
   reward.
 - :class:`ContourEnv`: the correction steps of the contour-following task.
@@ -10,8 +10,10 @@
   :class:`ContourTaskView`: what the environments read from a task.
 
 Importing this package registers ``activetouch/Curvature-v0``,
-``activetouch/Orientation-v0`` and ``activetouch/Contour-v0`` (see
-:data:`~activetouch.envs.registration.ENV_IDS`) for ``gymnasium.make``.
+``activetouch/Orientation-v0``, ``activetouch/Contour-v0`` and
+``activetouch/Edge-v0`` (the real TacTip's edge task, whose data are read
+on ``gymnasium.make``; see :data:`~activetouch.envs.registration.ENV_IDS`)
+for ``gymnasium.make``.
 """
 
 try:

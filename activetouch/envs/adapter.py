@@ -1,28 +1,126 @@
 """What an environment reads from a task: the one place that knows the tasks' attributes.
 
 The environments never touch a task directly; they read a :class:`FocalTaskView`
-or a :class:`ContourTaskView`. When the tasks gain a formal contract, only
-the ``of`` constructors here change.
+or a :class:`ContourTaskView`. A perception task is anything with the
+attributes of :class:`FocalTask` (curvature, orientation, the real edge);
+only the ``of`` constructors here read them.
 """
 
 from __future__ import annotations
 
 import copy
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from activetouch.beliefs import GridAxis
+from activetouch.data import TapDataset
 from activetouch.estimators import StateEstimator
 from activetouch.tasks.contour import ContourTask, ContourWorld
-from activetouch.tasks.perception import FocalPerceptionTask
+from activetouch.tasks.datasets import TaskData
 from activetouch.tasks.replay import ReplayWorld
 from activetouch.tasks.world import World
 
 EstimatorFactory = Callable[[Any], StateEstimator]
 """Builds one episode's estimator from the task: ``f(task) -> StateEstimator``."""
+
+DecisionRule = Callable[[float, Mapping[str, float]], bool]
+"""Scores a decision: ``rule(decided "what" value, true state) -> correct``."""
+
+
+class FocalTask(Protocol):
+    """What :meth:`FocalTaskView.of` reads from a perception task.
+
+    :class:`~activetouch.tasks.perception.FocalPerceptionTask` and
+    :class:`~activetouch.tasks.edge.EdgeTask` have these attributes. A task
+    whose decisions are not scored by exact equality with the true "what"
+    value also has ``decision_correct(decision, true_state) -> bool`` (a
+    :data:`DecisionRule`; the edge task scores 10-degree classes).
+    """
+
+    # read-only properties, so that a task's narrower types (a PoseReplayWorld) conform
+    @property
+    def world(self) -> World:
+        """Where the episodes run."""
+        ...
+
+    @property
+    def agent(self) -> Callable[[Any], StateEstimator]:
+        """Builds an episode's estimator: ``agent(task)``."""
+        ...
+
+    @property
+    def where_axis(self) -> GridAxis:
+        """The "where" cells (mm)."""
+        ...
+
+    @property
+    def what_axis(self) -> GridAxis:
+        """The "what" classes."""
+        ...
+
+    @property
+    def where_range(self) -> tuple[float, float]:
+        """Range of the "where" variable, mm."""
+        ...
+
+    @property
+    def what_period(self) -> float | None:
+        """Period of an angular "what" (degrees), else ``None``."""
+        ...
+
+    @property
+    def max_steps(self) -> int:
+        """Taps after which the decision is forced."""
+        ...
+
+    @property
+    def c(self) -> float:
+        """Cost of one tap relative to one error."""
+        ...
+
+    @property
+    def data(self) -> TaskData:
+        """The training and test taps."""
+        ...
+
+    @property
+    def table(self) -> np.ndarray | None:
+        """Log-likelihoods of the replayed taps (read when vectorised)."""
+        ...
+
+    @property
+    def vectorised(self) -> bool:
+        """Whether the task's own batches run the vectorised engine."""
+        ...
+
+    def features(self, dataset: TapDataset) -> np.ndarray:
+        """The features of the task's training or test taps."""
+        ...
+
+
+_FOCAL_TASK = (
+    "world", "agent", "where_axis", "what_axis", "where_range", "what_period", "max_steps",
+    "c", "data", "table", "vectorised", "features",
+)  # fmt: skip
+
+
+def exact_decision(what: str) -> DecisionRule:
+    """The default :data:`DecisionRule`: the decision equals the true ``what`` value.
+
+    Examples
+    --------
+    >>> rule = exact_decision("object")
+    >>> rule(3.0, {"object": 3.0}), rule(2.0, {"object": 3.0})
+    (True, False)
+    """
+
+    def rule(decision: float, true_state: Mapping[str, float]) -> bool:
+        return bool(abs(decision - true_state[what]) < 1e-9)
+
+    return rule
 
 
 @dataclass(frozen=True)
@@ -31,7 +129,7 @@ class FocalTaskView:
 
     Attributes
     ----------
-    task : FocalPerceptionTask
+    task : FocalTask
         The task itself (handed to estimator factories).
     world : World
         Where the episodes run; its observations are tap features. A shallow
@@ -57,9 +155,12 @@ class FocalTaskView:
     table : ndarray or None, shape (n_taps, n_where * n_what)
         Log-likelihood of every replayed tap under every grid cell, when
         the task's estimator is its histogram filter over a replay.
+    correct : DecisionRule
+        Whether a decision is right: the task's ``decision_correct``, else
+        :func:`exact_decision` of the "what" variable.
     """
 
-    task: FocalPerceptionTask
+    task: FocalTask
     world: World
     estimator: Callable[[], StateEstimator]
     where: GridAxis
@@ -71,14 +172,17 @@ class FocalTaskView:
     feature_shape: tuple[int, ...]
     replay: ReplayWorld | None
     table: np.ndarray | None
+    correct: DecisionRule
 
     @classmethod
-    def of(
-        cls, task: FocalPerceptionTask, estimator: EstimatorFactory | None = None
-    ) -> FocalTaskView:
+    def of(cls, task: FocalTask, estimator: EstimatorFactory | None = None) -> FocalTaskView:
         """The view of a perception task, optionally with another estimator factory."""
-        if not isinstance(task, FocalPerceptionTask):
-            raise TypeError(f"expected a FocalPerceptionTask, got {type(task).__name__}")
+        missing = [name for name in _FOCAL_TASK if not hasattr(task, name)]
+        if missing:
+            raise TypeError(
+                f"{type(task).__name__} is not a perception task (FocalTask): "
+                f"it lacks {', '.join(missing)}"
+            )
         factory = task.agent if estimator is None else estimator
         replay = task.world if isinstance(task.world, ReplayWorld) else None
         vectorised = estimator is None and task.vectorised
@@ -95,10 +199,11 @@ class FocalTaskView:
             feature_shape=_feature_shape(task),
             replay=replay,
             table=task.table if vectorised else None,
+            correct=getattr(task, "decision_correct", None) or exact_decision(task.what_axis.name),
         )
 
 
-def _feature_shape(task: FocalPerceptionTask) -> tuple[int, ...]:
+def _feature_shape(task: FocalTask) -> tuple[int, ...]:
     return tuple(task.features(task.data.train).shape[1:])
 
 

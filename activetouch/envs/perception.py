@@ -1,4 +1,4 @@
-"""A Gymnasium environment over a perception task (curvature, orientation)."""
+"""A Gymnasium environment over a perception task (curvature, orientation, the real edge)."""
 
 from __future__ import annotations
 
@@ -12,10 +12,9 @@ from numpy.typing import ArrayLike
 from activetouch.actions import Move
 from activetouch.beliefs import AgentState
 from activetouch.envs.actions import DECIDE, MoveSet
-from activetouch.envs.adapter import EstimatorFactory, FocalTaskView
+from activetouch.envs.adapter import EstimatorFactory, FocalTask, FocalTaskView
 from activetouch.envs.render import belief_image
 from activetouch.estimators import StateEstimator
-from activetouch.tasks.perception import FocalPerceptionTask
 from activetouch.tasks.reward import bayes_risk_return
 
 OBSERVATIONS = ("state", "features")
@@ -69,7 +68,8 @@ class PerceptionEnv(gym.Env):
 
     The reward is the task's negative Bayes risk, term by term: ``-c`` at
     every step (the tap the agent acts on) and ``-1`` more for a wrong
-    decision, so an episode's return is ``-(c T + e)``, the task's return
+    decision (wrong by the task's own rule, :attr:`FocalTaskView.correct`),
+    so an episode's return is ``-(c T + e)``, the task's return
     for the same taps and decision; the final ``info["episode_return"]``
     is that return computed as the task computes it. With the same seed and
     the task's :class:`~activetouch.policies.ActiveFocal` decisions,
@@ -77,8 +77,10 @@ class PerceptionEnv(gym.Env):
 
     Parameters
     ----------
-    task : FocalPerceptionTask or FocalTaskView
-        The task (its world, estimator, cost, step limit).
+    task : FocalTask or FocalTaskView
+        The task (its world, estimator, cost, step limit, decision rule):
+        a :class:`~activetouch.tasks.perception.FocalPerceptionTask` or an
+        :class:`~activetouch.tasks.edge.EdgeTask`.
     observation : {"state", "features"}
         What the agent observes.
     targets : array_like of float, optional
@@ -107,7 +109,7 @@ class PerceptionEnv(gym.Env):
 
     def __init__(
         self,
-        task: FocalPerceptionTask | FocalTaskView,
+        task: FocalTask | FocalTaskView,
         observation: str = "state",
         targets: ArrayLike | None = None,
         reach: int | None = None,
@@ -180,7 +182,7 @@ class PerceptionEnv(gym.Env):
         where, what = view.where.name, view.what.name
         if int(action) == DECIDE or state.step >= view.max_steps:
             decision = state.estimate[what]
-            correct = abs(decision - self._truth[what]) < 1e-9
+            correct = view.correct(decision, self._truth)
             self._done = True
             info = self._info()
             info.update(

@@ -12,7 +12,12 @@ from activetouch.envs.vector import PerceptionVectorEnv
 from activetouch.tasks.contour import ContourTask
 from activetouch.tasks.perception import CurvatureTask, OrientationTask
 
-ENV_IDS = ("activetouch/Curvature-v0", "activetouch/Orientation-v0", "activetouch/Contour-v0")
+ENV_IDS = (
+    "activetouch/Curvature-v0",
+    "activetouch/Orientation-v0",
+    "activetouch/Contour-v0",
+    "activetouch/Edge-v0",
+)
 """The ids this package registers with Gymnasium."""
 
 _ENV_OPTIONS = ("observation", "targets", "reach", "estimator")
@@ -47,6 +52,22 @@ def contour(
     return ContourEnv(ContourTask(**task), offset=offset, reach=reach, render_mode=render_mode)
 
 
+def edge(render_mode: str | None = None, **options: Any) -> PerceptionEnv:
+    """``activetouch/Edge-v0``: :class:`PerceptionEnv` over the real TacTip's :class:`EdgeTask`.
+
+    The task is built (its taps read, its models fitted or loaded from the
+    cache) here, on ``gymnasium.make``, never on registration. Environment
+    options go to the environment, the rest (``folder``, ``rows``, ``c``,
+    ``seed``, ``cache``, ``training``, ...) to
+    :func:`~activetouch.tasks.edge.edge_task`.
+    """
+    # the edge task's readers and models load on first use; importing envs must not need them
+    from activetouch.tasks.edge import edge_task
+
+    env, task = _split(options)
+    return PerceptionEnv(edge_task(**task), render_mode=render_mode, **env)
+
+
 def curvature_vector(num_envs: int, **options: Any) -> PerceptionVectorEnv:
     """The batched curvature environment, for ``gymnasium.make_vec``.
 
@@ -71,6 +92,7 @@ def register() -> None:
         (ENV_IDS[0], "curvature", "curvature_vector"),
         (ENV_IDS[1], "orientation", "orientation_vector"),
         (ENV_IDS[2], "contour", None),
+        (ENV_IDS[3], "edge", None),
     )
     for env_id, entry, vector in entries:
         if env_id in gym.registry:

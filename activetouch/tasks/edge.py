@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -235,10 +235,16 @@ class EdgeTask(Task):
         return run_episode(self.world, self.estimator(), self.policy(theta), rng, self.max_steps)
 
     @staticmethod
+    def decision_correct(decision: float, true_state: Mapping[str, float]) -> bool:
+        """Whether a decided angle (degrees) lies in the true angle's 10-degree class."""
+        return bool(angle_class(decision) == angle_class(true_state["angle"]))
+
+    @staticmethod
     def correct(episode: Episode) -> bool:
-        """Whether the decided angle lies in the true angle's 10-degree class."""
-        truth = episode.true_states[-1]["angle"]
-        return bool(angle_class(episode.decision.estimate["angle"]) == angle_class(truth))
+        """Whether the episode's decided angle lies in the true angle's 10-degree class."""
+        return EdgeTask.decision_correct(
+            episode.decision.estimate["angle"], episode.true_states[-1]
+        )
 
     def episode_return(self, episode: Episode) -> float:
         """``-(c T + e)`` of one episode."""
