@@ -10,6 +10,7 @@ from activetouch.envs.contour import ContourEnv
 from activetouch.envs.perception import PerceptionEnv
 from activetouch.envs.vector import PerceptionVectorEnv
 from activetouch.tasks.contour import ContourTask
+from activetouch.tasks.edge import edge_task
 from activetouch.tasks.perception import CurvatureTask, OrientationTask
 
 ENV_IDS = (
@@ -61,9 +62,6 @@ def edge(render_mode: str | None = None, **options: Any) -> PerceptionEnv:
     ``seed``, ``cache``, ``training``, ...) to
     :func:`~activetouch.tasks.edge.edge_task`.
     """
-    # the edge task's readers and models load on first use; importing envs must not need them
-    from activetouch.tasks.edge import edge_task
-
     env, task = _split(options)
     return PerceptionEnv(edge_task(**task), render_mode=render_mode, **env)
 
