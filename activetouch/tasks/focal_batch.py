@@ -45,7 +45,11 @@ class EpisodeDraws:
         cls, world: ReplayWorld, generators: list[np.random.Generator], max_steps: int
     ) -> EpisodeDraws:
         """One episode's draws from each generator, the same as ``sample(world, 1, ...)``."""
-        parts = [cls.sample(world, 1, max_steps, g) for g in generators]
+        return cls.concatenate([cls.sample(world, 1, max_steps, g) for g in generators])
+
+    @classmethod
+    def concatenate(cls, parts: list[EpisodeDraws]) -> EpisodeDraws:
+        """The draws of several batches, one after the other."""
         return cls(
             np.concatenate([p.classes for p in parts]),
             np.concatenate([p.starts for p in parts]),
@@ -143,6 +147,7 @@ class FocalEngine:
         max_steps: int = 50,
         workers: int = 1,
         draws: EpisodeDraws | None = None,
+        reference: bool = False,
     ) -> FocalBatch:
         """One episode per (threshold, focal point) pair, all in lockstep.
 
@@ -161,13 +166,19 @@ class FocalEngine:
             The episodes' random draws, e.g. from one generator per episode
             (as the search layer hands out) or fixed starts for common random
             numbers.
+        reference : bool
+            Run the previous implementation (fixed blocks of episodes in
+            lockstep, a padded copy of every belief per shift), kept to
+            check and time the default one against; the results are the same
+            bit for bit.
         """
         thr, foc = np.broadcast_arrays(
             np.asarray(thresholds, dtype=float), np.asarray(focal_points, dtype=float)
         )
         thr, foc = thr.ravel(), foc.ravel()
-        for t in np.unique(thr):
-            check_threshold(t)
+        bad = ~((thr > 0.0) & (thr <= 1.0))
+        if bad.any():
+            check_threshold(thr[bad][0])
         if not np.all(np.isfinite(foc)):
             raise ValueError("focal points must be finite")
         n = thr.size
@@ -180,11 +191,12 @@ class FocalEngine:
         chunks = np.array_split(np.arange(n), max(workers, 1))
         lik, world, where = self.probabilities, self.world, self.where
         args = [(world, lik, where, thr[c], foc[c], k[c], x0[c], u[c], max_steps) for c in chunks]
+        engine = _run_reference if reference else _run_streamed
         if workers > 1:
             with ThreadPoolExecutor(workers) as pool:
-                parts = list(pool.map(lambda a: _run(*a), args))
+                parts = list(pool.map(lambda a: engine(*a), args))
         else:
-            parts = [_run(*args[0])]
+            parts = [engine(*args[0])]
         taps = np.concatenate([p[0] for p in parts])
         decided = np.concatenate([p[1] for p in parts])
         truth = self.what.values[k]
@@ -192,8 +204,112 @@ class FocalEngine:
         return FocalBatch(taps, decision == truth, decision, truth, x0)
 
 
-def _run(world, lik, where, thr, foc, k, x, u, max_steps, block=2048):
-    """Episodes in blocks small enough to stay in cache."""
+def _run_streamed(world, lik, where, thr, foc, k, x0, u, max_steps, slots=1024):
+    """Episodes streamed through a fixed set of slots: a finished episode's slot takes the next.
+
+    Every operation is per episode (row), so each episode sees exactly the
+    arithmetic of :func:`_run_reference`, in the same order, whatever else
+    shares the array; keeping the slots full removes the lockstep blocks'
+    tails (a block ran as long as its slowest episode) and the per-block
+    Python overhead, and preallocated buffers the size of the slots stay in
+    cache and spare the allocator.
+    """
+    n = thr.size
+    taps = np.zeros(n, dtype=np.intp)
+    decided = np.zeros(n, dtype=np.intp)
+    if n == 0:
+        return taps, decided
+    n_where, n_what = lik.shape[1], lik.shape[2]
+    fill = 1.0 / (n_where * n_what)
+    spacing, centres = where.spacing, where.values
+    w = min(slots, n)
+    episode = np.arange(w)  # the episode in each slot
+    step = np.ones(w, dtype=np.intp)  # the tap each slot takes next, from 1
+    x = x0[:w].copy()
+    belief = np.full((w, n_where, n_what), fill)
+    rows = np.empty_like(belief)
+    upcoming = w  # the next episode to start
+    ones = np.ones(n_where)
+    while episode.size:
+        m = episode.size
+        rows_m = rows[:m]
+        np.take(lik, world.lookup(k[episode], x, u[episode, step - 1]), axis=0, out=rows_m)
+        belief *= rows_m
+        belief /= belief.sum(axis=(1, 2), keepdims=True)
+        # the "what" marginal in any summation order (a matrix product) rules out most
+        # decisions; the exact one, in the reference's order, decides the rest
+        near = np.matmul(belief.transpose(0, 2, 1), ones).max(axis=1) >= thr[episode] - _SLACK
+        candidates = np.flatnonzero(near | (step == max_steps))
+        p_what = belief[candidates].sum(axis=1)
+        best = np.argmax(p_what, axis=1)
+        p_best = p_what[np.arange(candidates.size), best]
+        decide = (p_best >= thr[episode[candidates]]) | (step[candidates] == max_steps)
+        done = np.zeros(m, dtype=bool)
+        done[candidates[decide]] = True
+        taps[episode[candidates[decide]]] = step[candidates[decide]]
+        decided[episode[candidates[decide]]] = best[decide]
+        moving = np.flatnonzero(~done)
+        if moving.size:
+            mv = episode[moving]
+            estimate = centres[_where_argmax(belief[moving])]
+            # moves in whole cells, like ActiveFocal(resolution=spacing)
+            cells = np.rint((foc[mv] - estimate) / spacing)
+            x[moving] = world.clip(x[moving] + spacing * cells)
+            shift = np.clip(cells.astype(np.intp), -n_where, n_where)
+            # shift only the beliefs that move: pad with the uniform prior mass on both sides
+            # and cut out each window; the next update renormalises
+            sel = shift != 0
+            if sel.any():
+                which = moving[sel]
+                padded = np.pad(
+                    belief[which], ((0, 0), (n_where, n_where), (0, 0)), constant_values=fill
+                )
+                windows = np.lib.stride_tricks.sliding_window_view(padded, n_where, axis=1)
+                belief[which] = windows[np.arange(which.size), n_where - shift[sel]].transpose(
+                    0, 2, 1
+                )
+            step[moving] += 1
+        finished = np.flatnonzero(done)
+        fresh = min(finished.size, n - upcoming)
+        if fresh:
+            slot = finished[:fresh]
+            new = np.arange(upcoming, upcoming + fresh)
+            upcoming += fresh
+            episode[slot], step[slot], x[slot] = new, 1, x0[new]
+            belief[slot] = fill
+        if fresh < finished.size:
+            # no more episodes to start: drop the finished slots
+            keep = np.ones(m, dtype=bool)
+            keep[finished[fresh:]] = False
+            episode, step, x, belief = episode[keep], step[keep], x[keep], belief[keep]
+    return taps, decided
+
+
+_SLACK = 1e-9
+"""Bound on the difference between two summation orders of a marginal of a normalised belief
+(at most ``cells * eps`` of 1, about 1e-13): an approximate marginal further than this from a
+threshold or from the runner-up decides the same as the exact one."""
+
+
+def _where_argmax(belief):
+    """``argmax(belief.sum(axis=2), axis=1)``, summing the few "what" entries by hand.
+
+    Rows whose largest "where" marginal is within :data:`_SLACK` of another
+    are summed again by numpy as the reference does, so ties break alike.
+    """
+    marginal = belief[:, :, 0].copy()
+    for c in range(1, belief.shape[2]):
+        marginal += belief[:, :, c]
+    top = np.argmax(marginal, axis=1)
+    peak = marginal[np.arange(top.size), top]
+    close = np.flatnonzero((marginal >= (peak - _SLACK)[:, None]).sum(axis=1) > 1)
+    if close.size:
+        top[close] = np.argmax(belief[close].sum(axis=2), axis=1)
+    return top
+
+
+def _run_reference(world, lik, where, thr, foc, k, x, u, max_steps, block=2048):
+    """The previous engine: episodes in lockstep blocks (kept as the reference)."""
     taps = np.zeros(thr.size, dtype=np.intp)
     decided = np.zeros(thr.size, dtype=np.intp)
     for b in range(0, thr.size, block):

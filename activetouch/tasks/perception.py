@@ -462,16 +462,29 @@ class FocalPerceptionTask(Task):
         rng: np.random.Generator,
         chunk: int = 20000,
     ) -> Surface:
-        """Mean and spread of the return over a grid of policies (brute force, vectorised)."""
+        """Mean and spread of the return over a grid of policies (brute force, vectorised).
+
+        The episodes' randomness is drawn from ``rng`` ``chunk`` episodes at
+        a time (so the numbers depend on ``chunk``); on the fast path all of
+        them then run in one call of the engine.
+        """
         thr = np.asarray(thresholds, dtype=float)
         foc = np.asarray(focal_points, dtype=float)
         if samples < 1:
             raise ValueError("samples must be >= 1")
         grid = np.stack(np.meshgrid(thr, foc, indexing="ij"), axis=-1).reshape(-1, 2)
         thetas = np.repeat(grid, samples, axis=0)
-        r = np.concatenate(
-            [self.returns(thetas[i : i + chunk], rng) for i in range(0, len(thetas), chunk)]
-        ).reshape(thr.size, foc.size, samples)
+        starts = range(0, len(thetas), chunk)
+        if self.vectorised and self.engine is not None:
+            world = self.engine.world
+            sizes = [min(chunk, len(thetas) - i) for i in starts]
+            draws = EpisodeDraws.concatenate(
+                [EpisodeDraws.sample(world, m, self.max_steps, rng) for m in sizes]
+            )
+            flat = self.run_batch(thetas, draws=draws).returns(self.c)
+        else:
+            flat = np.concatenate([self.returns(thetas[i : i + chunk], rng) for i in starts])
+        r = flat.reshape(thr.size, foc.size, samples)
         return Surface(thr, foc, r.mean(axis=2), r.std(axis=2), samples)
 
 
