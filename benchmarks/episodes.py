@@ -1,12 +1,18 @@
-"""Episode throughput of the tactile tasks (issue: touch data and tasks).
+"""Episode throughput of the tactile tasks (issues: touch data and tasks; 17, speed).
 
 Run by hand:  .venv/bin/python benchmarks/episodes.py
 Measures, once the simulated datasets and likelihood tables are cached:
-- curvature episodes per second with the vectorised histogram-filter engine,
-  at a fixed policy and at policies drawn over the whole parameter box;
-- the same through the generic object-oriented loop (run_episode), for scale;
-- the time of a 20 x 40 x 100-sample curvature objective surface;
+- curvature episodes per second with the vectorised histogram-filter engine
+  (:class:`~activetouch.tasks.focal_batch.FocalEngine`), at a fixed policy and
+  at policies drawn over the whole parameter box, each beside the previous
+  engine (``FocalEngine.run(reference=True)``) run in the same invocation on
+  the same draws, as a ratio, and checked to give the same episodes;
+- the time of a 20 x 40 x 100-sample curvature objective surface (one engine
+  call) beside the previous way (20,000-episode chunks through the reference
+  engine), with the same draws and the same surface;
+- the same episodes through the generic object-oriented loop (run_episode), for scale;
 - contour-following episodes per second.
+Pin BLAS to one thread (OPENBLAS_NUM_THREADS=1) for the figures in docs/benchmarks.md.
 """
 
 from __future__ import annotations
@@ -18,52 +24,93 @@ import time
 import numpy as np
 
 from activetouch.tasks.contour import ContourTask
+from activetouch.tasks.focal_batch import EpisodeDraws, FocalBatch
 from activetouch.tasks.perception import CurvatureTask
 
 
-def rate(fn, n):
+def timed(fn):
     start = time.perf_counter()
-    fn()
-    return n / (time.perf_counter() - start)
+    out = fn()
+    return out, time.perf_counter() - start
+
+
+def same(a: FocalBatch, b: FocalBatch) -> bool:
+    return all(
+        np.array_equal(getattr(a, f), getattr(b, f))
+        for f in ("taps", "correct", "decision", "truth", "start")
+    )
+
+
+def engine_rates(task: CurvatureTask, thetas: np.ndarray, seed: int) -> str:
+    """Episodes/s of the engine and of the reference on the same draws, and their ratio."""
+    engine = task.engine
+    thr, foc = task.family.engine_parameters(thetas)
+    draws = EpisodeDraws.sample(
+        engine.world, len(thetas), task.max_steps, np.random.default_rng(seed)
+    )
+    ref, t_ref = timed(
+        lambda: engine.run(thr, foc, max_steps=task.max_steps, draws=draws, reference=True)
+    )
+    new, t_new = timed(lambda: engine.run(thr, foc, max_steps=task.max_steps, draws=draws))
+    n = len(thetas)
+    return (
+        f"{n / t_new:,.0f} episodes/s (reference {n / t_ref:,.0f}, x{t_ref / t_new:.1f}; "
+        f"{new.taps.mean():.1f} taps/episode; identical: {same(new, ref)})"
+    )
+
+
+def reference_surface(task: CurvatureTask, grid: np.ndarray, samples: int, seed: int) -> np.ndarray:
+    """The previous surface: 20,000-episode chunks, each drawn and run by the reference engine."""
+    rng = np.random.default_rng(seed)
+    thetas = np.repeat(grid, samples, axis=0)
+    out = []
+    for i in range(0, len(thetas), 20000):
+        thr, foc = task.family.engine_parameters(thetas[i : i + 20000])
+        batch = task.engine.run(thr, foc, rng, task.max_steps, reference=True)
+        out.append(batch.returns(task.c))
+    return np.concatenate(out).reshape(-1, samples).mean(axis=1)
 
 
 def main() -> None:
     print(
-        f"machine: {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}"
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, "
+        f"python {platform.python_version()}, load average {os.getloadavg()[0]:.1f}, "
+        f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}"
     )
-    start = time.perf_counter()
-    task = CurvatureTask(c=0.1)
-    print(f"curvature task ready in {time.perf_counter() - start:.1f} s (cached data)")
+    task, t_ready = timed(lambda: CurvatureTask(c=0.1))
+    print(f"curvature task ready in {t_ready:.1f} s (cached data)")
     rng = np.random.default_rng(0)
-    n = 100_000
+    n = 50_000
     fixed = np.tile([0.35, -20.0], (n, 1))
     lo, hi = task.param_bounds
     spread = lo + (hi - lo) * rng.random((n, 2))
-    for workers in (1, 2):
-        task.workers = workers
-        task.run_batch(fixed[:2000], rng)  # warm up
-        r1 = rate(lambda: task.run_batch(fixed, rng), n)
-        r2 = rate(lambda: task.run_batch(spread, rng), n)
-        print(
-            f"vectorised, {workers} thread(s): {r1:,.0f} episodes/s at (0.35, -20 mm); "
-            f"{r2:,.0f} episodes/s over the parameter box"
-        )
+    task.run_batch(fixed[:2000], rng)  # warm up
+    print(f"vectorised, one thread, at (0.35, -20 mm): {engine_rates(task, fixed, 1)}")
+    print(f"vectorised, one thread, over the parameter box: {engine_rates(task, spread, 2)}")
+    task.workers = 2
+    _, t2 = timed(lambda: task.run_batch(spread, rng))
+    print(f"vectorised, two threads, over the parameter box: {n / t2:,.0f} episodes/s")
     task.workers = 1
-    m = 2000
-    r3 = rate(lambda: [task.episode([0.35, -20.0], rng) for _ in range(m)], m)
-    print(f"generic loop (run_episode): {r3:,.0f} episodes/s")
+
     thresholds = np.linspace(0.01, 0.999, 20)
     focal = np.linspace(-40.0, 0.0, 40)
-    start = time.perf_counter()
-    s = task.surface(thresholds, focal, 100, rng)
+    grid = np.stack(np.meshgrid(thresholds, focal, indexing="ij"), axis=-1).reshape(-1, 2)
+    ref, t_ref = timed(lambda: reference_surface(task, grid, 100, 3))
+    s, t_new = timed(lambda: task.surface(thresholds, focal, 100, np.random.default_rng(3)))
     print(
-        f"20 x 40 x 100-sample surface: {time.perf_counter() - start:.1f} s "
-        f"(best {s.argmax()[2]:.3f} at threshold {s.argmax()[0]:.2f}, focal {s.argmax()[1]:.1f} mm)"
+        f"20 x 40 x 100-sample surface: {t_new:.2f} s "
+        f"(reference {t_ref:.2f} s, x{t_ref / t_new:.1f}; "
+        f"identical: {np.array_equal(s.mean.ravel(), ref)}; best {s.argmax()[2]:.3f} at threshold "
+        f"{s.argmax()[0]:.2f}, focal {s.argmax()[1]:.1f} mm)"
     )
+
+    m = 2000
+    _, t_loop = timed(lambda: [task.episode([0.35, -20.0], rng) for _ in range(m)])
+    print(f"generic loop (run_episode): {m / t_loop:,.0f} episodes/s")
     contour = ContourTask()
     k = 20
-    r4 = rate(lambda: [contour.episode([0.5, 0.0], rng) for _ in range(k)], k)
-    print(f"contour following (50 iterations): {r4:,.1f} episodes/s")
+    _, t_contour = timed(lambda: [contour.episode([0.5, 0.0], rng) for _ in range(k)])
+    print(f"contour following (50 iterations): {k / t_contour:,.1f} episodes/s")
 
 
 if __name__ == "__main__":

@@ -228,12 +228,18 @@ def _run_streamed(world, lik, where, thr, foc, k, x0, u, max_steps, slots=1024):
     x = x0[:w].copy()
     belief = np.full((w, n_where, n_what), fill)
     rows = np.empty_like(belief)
+    # the borders keep the prior mass; only the middle is ever written
+    padded = np.full((w, 3 * n_where, n_what), fill)
+    windows = np.lib.stride_tricks.sliding_window_view(padded, n_where, axis=1).transpose(
+        0, 1, 3, 2
+    )
     upcoming = w  # the next episode to start
     ones = np.ones(n_where)
     while episode.size:
         m = episode.size
         rows_m = rows[:m]
-        np.take(lik, world.lookup(k[episode], x, u[episode, step - 1]), axis=0, out=rows_m)
+        taken = world.lookup(k[episode], x, u[episode, step - 1])
+        np.take(lik, taken, axis=0, out=rows_m, mode="clip")  # valid indices: no buffering
         belief *= rows_m
         belief /= belief.sum(axis=(1, 2), keepdims=True)
         # the "what" marginal in any summation order (a matrix product) rules out most
@@ -251,23 +257,19 @@ def _run_streamed(world, lik, where, thr, foc, k, x0, u, max_steps, slots=1024):
         moving = np.flatnonzero(~done)
         if moving.size:
             mv = episode[moving]
-            estimate = centres[_where_argmax(belief[moving])]
+            estimate = centres[_where_argmax(belief)[moving]]
             # moves in whole cells, like ActiveFocal(resolution=spacing)
             cells = np.rint((foc[mv] - estimate) / spacing)
             x[moving] = world.clip(x[moving] + spacing * cells)
             shift = np.clip(cells.astype(np.intp), -n_where, n_where)
-            # shift only the beliefs that move: pad with the uniform prior mass on both sides
-            # and cut out each window; the next update renormalises
+            # shift only the beliefs that move: copy them between borders of the uniform
+            # prior mass and cut out each window; the next update renormalises
             sel = shift != 0
             if sel.any():
                 which = moving[sel]
-                padded = np.pad(
-                    belief[which], ((0, 0), (n_where, n_where), (0, 0)), constant_values=fill
-                )
-                windows = np.lib.stride_tricks.sliding_window_view(padded, n_where, axis=1)
-                belief[which] = windows[np.arange(which.size), n_where - shift[sel]].transpose(
-                    0, 2, 1
-                )
+                inner = padded[: which.size]
+                inner[:, n_where : 2 * n_where] = belief[which]
+                belief[which] = windows[np.arange(which.size), n_where - shift[sel]]
             step[moving] += 1
         finished = np.flatnonzero(done)
         fresh = min(finished.size, n - upcoming)
