@@ -204,7 +204,7 @@ class FocalEngine:
         return FocalBatch(taps, decision == truth, decision, truth, x0)
 
 
-def _run_streamed(world, lik, where, thr, foc, k, x0, u, max_steps, slots=1024):
+def _run_streamed(world, lik, where, thr, foc, k, x0, u, max_steps, slots=512):
     """Episodes streamed through a fixed set of slots: a finished episode's slot takes the next.
 
     Every operation is per episode (row), so each episode sees exactly the
@@ -294,14 +294,12 @@ threshold or from the runner-up decides the same as the exact one."""
 
 
 def _where_argmax(belief):
-    """``argmax(belief.sum(axis=2), axis=1)``, summing the few "what" entries by hand.
+    """``argmax(belief.sum(axis=2), axis=1)``, the marginal summed as a matrix product.
 
     Rows whose largest "where" marginal is within :data:`_SLACK` of another
     are summed again by numpy as the reference does, so ties break alike.
     """
-    marginal = belief[:, :, 0].copy()
-    for c in range(1, belief.shape[2]):
-        marginal += belief[:, :, c]
+    marginal = np.matmul(belief, np.ones(belief.shape[2]))
     top = np.argmax(marginal, axis=1)
     peak = marginal[np.arange(top.size), top]
     close = np.flatnonzero((marginal >= (peak - _SLACK)[:, None]).sum(axis=1) > 1)
