@@ -149,7 +149,7 @@ class FocalEngine:
         draws: EpisodeDraws | None = None,
         reference: bool = False,
     ) -> FocalBatch:
-        """One episode per (threshold, focal point) pair, all in lockstep.
+        """One episode per (threshold, focal point) pair, many at a time.
 
         Parameters
         ----------
@@ -211,8 +211,8 @@ def _run_streamed(world, lik, where, thr, foc, k, x0, u, max_steps, slots=512):
     arithmetic of :func:`_run_reference`, in the same order, whatever else
     shares the array; keeping the slots full removes the lockstep blocks'
     tails (a block ran as long as its slowest episode) and the per-block
-    Python overhead, and preallocated buffers the size of the slots stay in
-    cache and spare the allocator.
+    Python overhead, and buffers preallocated for the slots spare the
+    allocator a multi-megabyte temporary per step.
     """
     n = thr.size
     taps = np.zeros(n, dtype=np.intp)
