@@ -1,10 +1,12 @@
 """The rig description: one JSON file with the arm's limits and frames, the camera, the benches.
 
 A rig file is a JSON object with the sections ``robot`` and ``camera``
-(required) and ``curvature`` and ``orientation`` (the benches; each task
-needs its own). Every field is checked when the file is read, unknown fields
-included (a misspelt ``safe_pose`` is an error, not a silent default), and an
-error names the file and the field. ``docs/hardware.md`` lists every field;
+(required) and one section per bench, named as the task definitions name
+them (:attr:`~activetouch.tasks.registry.TaskDefinition.bench`) and read by
+the schema the definition supplies: ``hardware`` knows no task. Every field
+is checked when the file is read, unknown fields included (a misspelt
+``safe_pose`` is an error, not a silent default), and an error names the
+file and the field. ``docs/hardware.md`` lists every field;
 ``docs/rig-example.json`` is a complete example.
 """
 
@@ -23,20 +25,25 @@ from urllib.parse import urlsplit
 import numpy as np
 from numpy.typing import ArrayLike
 
-from activetouch.errors import ActiveTouchError
 from activetouch.hardware.abb_protocol import DEFAULT_PORT
 from activetouch.hardware.frame_processing import FrameProcessor
 from activetouch.hardware.pin_detection import PinDetector
-from activetouch.hardware.rig_geometry import Bench, CurvatureBench, OrientationBench
+from activetouch.hardware.rig_section import (
+    POSE,
+    TRIPLE,
+    Bench,
+    BenchSchema,
+    RigConfigError,
+    RigSection,
+    parse_number,
+    parse_positive,
+    parse_vector,
+)
 from activetouch.hardware.robot import KeepOutCylinder, UnsafeMoveError, WorkspaceLimits
 from activetouch.hardware.transforms import check_euler
 
 SIM = "sim"
 """The robot address and camera source of the simulated rig."""
-
-
-class RigConfigError(ActiveTouchError, ValueError):
-    """A rig file, robot address or camera source that is missing, malformed or unsafe."""
 
 
 @dataclass(frozen=True)
@@ -106,95 +113,17 @@ def parse_camera_source(text: str | int) -> int | str:
     return int(text) if text.isdigit() else text
 
 
-# -- reading JSON sections ------------------------------------------------------------------------
-
-_MISSING = object()
-
-
-class _Section:
-    """A JSON object being read field by field; errors name the file and the field's path."""
-
-    def __init__(self, data: Any, path: str, source: str) -> None:
-        self.path, self.source = path, source
-        if not isinstance(data, Mapping):
-            self.fail(f"must be a JSON object, got {type(data).__name__}")
-        self.data, self.read = data, set()
-
-    def fail(self, problem: str, key: str | None = None) -> None:
-        where = self.path if key is None else f"{self.path}.{key}" if self.path else key
-        raise RigConfigError(f"{self.source}: {where or 'the rig'} {problem}")
-
-    def get(self, key: str, parse: Callable[[Any], Any], what: str, default: Any = _MISSING) -> Any:
-        """The field ``key`` parsed by ``parse``; ``what`` says what is expected, for errors."""
-        self.read.add(key)
-        if key not in self.data or self.data[key] is None:
-            if default is _MISSING:
-                self.fail(f"is required: {what}", key)
-            return default
-        try:
-            return parse(self.data[key])
-        except (TypeError, ValueError) as exc:
-            self.fail(f"must be {what}, got {json.dumps(self.data[key])} ({exc})", key)
-
-    def section(self, key: str, required: bool = True) -> _Section | None:
-        self.read.add(key)
-        if key not in self.data or self.data[key] is None:
-            if required:
-                self.fail("is required", key)
-            return None
-        path = f"{self.path}.{key}" if self.path else key
-        return _Section(self.data[key], path, self.source)
-
-    def done(self) -> None:
-        unknown = sorted(set(self.data) - self.read)
-        if unknown:
-            known = ", ".join(sorted(self.read))
-            self.fail(f"has unknown field(s) {', '.join(unknown)}; the fields are {known}")
-
-
-def _number(v: Any) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
-        raise ValueError("not a finite number")
-    return float(v)
-
-
-def _positive(v: Any) -> float:
-    x = _number(v)
-    if x <= 0:
-        raise ValueError("not > 0")
-    return x
-
-
-def _vector(n: int) -> Callable[[Any], np.ndarray]:
-    def parse(v: Any) -> np.ndarray:
-        if not isinstance(v, list) or len(v) != n:
-            raise ValueError(f"not a list of {n} numbers")
-        return np.array([_number(x) for x in v])
-
-    return parse
-
-
 def _speed(v: Any) -> tuple[float, float]:
-    linear, angular = _vector(2)(v)
+    linear, angular = parse_vector(2)(v)
     if linear <= 0 or angular <= 0:
         raise ValueError("speeds must be > 0")
     return float(linear), float(angular)
-
-
-def _poses(v: Any) -> tuple[np.ndarray, ...]:
-    if not isinstance(v, list) or not v:
-        raise ValueError("not a non-empty list of poses")
-    return tuple(_vector(6)(p) for p in v)
 
 
 def _int(v: Any) -> int:
     if isinstance(v, bool) or not isinstance(v, int):
         raise ValueError("not an integer")
     return v
-
-
-POSE = "a pose [x, y, z mm, rx, ry, rz deg]"
-TRIPLE = "[x, y, z], mm"
 
 
 # -- the sections -----------------------------------------------------------------------------
@@ -241,18 +170,18 @@ class RobotConfig:
     move_timeout: float = 60.0
 
     @classmethod
-    def _read(cls, s: _Section) -> RobotConfig:
+    def _read(cls, s: RigSection) -> RobotConfig:
         address = s.get("address", lambda v: str(RobotAddress.parse(v)), "abb://HOST:PORT", None)
         euler = s.get("euler", check_euler, "an Euler sequence like 'xyz'", "xyz")
         limits = _limits(s.section("limits"))
-        work_frame = s.get("work_frame", _vector(6), f"{POSE} in the base frame")
-        tcp = s.get("tcp", _vector(6), f"{POSE} in the flange frame")
-        safe_pose = s.get("safe_pose", _vector(6), f"{POSE} inside the limits")
-        travel = s.get("travel_height", _number, "a work-frame z, mm", float(safe_pose[2]))
+        work_frame = s.get("work_frame", parse_vector(6), f"{POSE} in the base frame")
+        tcp = s.get("tcp", parse_vector(6), f"{POSE} in the flange frame")
+        safe_pose = s.get("safe_pose", parse_vector(6), f"{POSE} inside the limits")
+        travel = s.get("travel_height", parse_number, "a work-frame z, mm", float(safe_pose[2]))
         tap_speed = s.get("tap_speed", _speed, "[linear mm/s, angular deg/s]")
         travel_speed = s.get("travel_speed", _speed, "[linear mm/s, angular deg/s]", tap_speed)
-        timeout = s.get("timeout", _positive, "seconds > 0", 5.0)
-        move_timeout = s.get("move_timeout", _positive, "seconds > 0", 60.0)
+        timeout = s.get("timeout", parse_positive, "seconds > 0", 5.0)
+        move_timeout = s.get("move_timeout", parse_positive, "seconds > 0", 60.0)
         s.done()
         try:
             limits.check_pose(safe_pose)
@@ -344,20 +273,20 @@ class RobotConfig:
         }
 
 
-def _limits(s: _Section) -> WorkspaceLimits:
-    low = s.get("low", _vector(3), f"the box's low corner {TRIPLE}")
-    high = s.get("high", _vector(3), f"the box's high corner {TRIPLE}")
-    angle_low = s.get("angle_low", _vector(3), "lowest [rx, ry, rz], degrees")
-    angle_high = s.get("angle_high", _vector(3), "highest [rx, ry, rz], degrees")
-    linear = s.get("max_linear_speed", _positive, "the highest linear speed, mm/s > 0")
-    angular = s.get("max_angular_speed", _positive, "the highest angular speed, deg/s > 0")
+def _limits(s: RigSection) -> WorkspaceLimits:
+    low = s.get("low", parse_vector(3), f"the box's low corner {TRIPLE}")
+    high = s.get("high", parse_vector(3), f"the box's high corner {TRIPLE}")
+    angle_low = s.get("angle_low", parse_vector(3), "lowest [rx, ry, rz], degrees")
+    angle_high = s.get("angle_high", parse_vector(3), "highest [rx, ry, rz], degrees")
+    linear = s.get("max_linear_speed", parse_positive, "the highest linear speed, mm/s > 0")
+    angular = s.get("max_angular_speed", parse_positive, "the highest angular speed, deg/s > 0")
     keep = s.section("keep_out", required=False)
     keep_out = None
     if keep is not None:
-        centre = keep.get("centre", _vector(2), "the axis [x, y], mm")
-        radius = keep.get("radius", _positive, "a radius, mm > 0")
-        z_min = keep.get("z_min", _number, "a height, mm", -np.inf)
-        z_max = keep.get("z_max", _number, "a height, mm", np.inf)
+        centre = keep.get("centre", parse_vector(2), "the axis [x, y], mm")
+        radius = keep.get("radius", parse_positive, "a radius, mm > 0")
+        z_min = keep.get("z_min", parse_number, "a height, mm", -np.inf)
+        z_max = keep.get("z_max", parse_number, "a height, mm", np.inf)
         keep.done()
         try:
             keep_out = KeepOutCylinder((float(centre[0]), float(centre[1])), radius, z_min, z_max)
@@ -385,18 +314,21 @@ class CameraConfig:
     detector: PinDetector = dataclasses.field(default_factory=PinDetector)
 
     @classmethod
-    def _read(cls, s: _Section) -> CameraConfig:
+    def _read(cls, s: RigSection) -> CameraConfig:
         source = s.get(
             "source", parse_camera_source, f"a device index, a video file or {SIM}", None
         )
         size = s.get(
-            "frame_size", lambda v: tuple(int(x) for x in _vector(2)(v)), "[width, height] px", None
+            "frame_size",
+            lambda v: tuple(int(x) for x in parse_vector(2)(v)),
+            "[width, height] px",
+            None,
         )
-        exposure = s.get("exposure", _number, "a number (driver units)", None)
+        exposure = s.get("exposure", parse_number, "a number (driver units)", None)
         warmup = s.get("warmup", _int, "frames to discard on opening", None)
         frames = s.get("frames", _int, "frames per tap (>= 2)", 15)
-        frame_timeout = s.get("frame_timeout", _positive, "seconds > 0", 2.0)
-        max_distance = s.get("max_distance", _positive, "pixels > 0", None)
+        frame_timeout = s.get("frame_timeout", parse_positive, "seconds > 0", 2.0)
+        max_distance = s.get("max_distance", parse_positive, "pixels > 0", None)
         processing = s.section("processing", required=False)
         detector = s.section("detector", required=False)
         s.done()
@@ -440,7 +372,7 @@ class CameraConfig:
         }
 
 
-def _dataclass(cls: type, s: _Section | None, convert: dict[str, Callable]) -> Any:
+def _dataclass(cls: type, s: RigSection | None, convert: dict[str, Callable]) -> Any:
     """A frozen dataclass from a section whose fields are the class's own (checked by it)."""
     if s is None:
         return cls()
@@ -459,70 +391,73 @@ def _dataclass(cls: type, s: _Section | None, convert: dict[str, Callable]) -> A
         s.fail(str(exc))
 
 
-def _curvature(s: _Section) -> CurvatureBench:
-    poses = s.get("axis_poses", _poses, f"a list of {POSE}, one per cylinder")
-    diameters = s.get("diameters", lambda v: tuple(_positive(x) for x in v), "diameters, mm", None)
-    depth = s.get("depth", _positive, "a press depth, mm > 0", 5.0)
-    clearance = s.get("clearance", _positive, "an approach height, mm > 0", 5.0)
-    s.done()
-    try:
-        return CurvatureBench(poses, diameters, depth, clearance)
-    except ValueError as exc:
-        s.fail(str(exc))
+def registered_bench_schemas() -> dict[str, BenchSchema]:
+    """The bench schemas of the registered tasks, by rig file section.
 
+    The task registry is imported here, on first use, so that ``hardware``
+    depends on no task at import time.
+    """
+    from activetouch.tasks.registry import bench_schemas
 
-def _orientation(s: _Section) -> OrientationBench:
-    edge = s.get("edge_pose", _vector(6), f"{POSE} touching the edge")
-    normal = s.get("normal", _number, "the outward normal's direction, degrees", 0.0)
-    radius = s.get("radius", _positive, "the disk's radius, mm", None)
-    depth = s.get("depth", _positive, "a press depth, mm > 0", 5.0)
-    clearance = s.get("clearance", _positive, "an approach height, mm > 0", 5.0)
-    s.done()
-    try:
-        return OrientationBench(edge, normal, radius, depth, clearance)
-    except ValueError as exc:
-        s.fail(str(exc))
+    return bench_schemas()
 
 
 @dataclass(frozen=True)
 class RigConfig:
     """A rig: the arm, the camera and the benches, read from a JSON rig file.
 
+    Attributes
+    ----------
+    robot : RobotConfig
+    camera : CameraConfig
+    benches : mapping of str to Bench
+        The benches the file describes, by section name.
+    source : str
+        Where it was read from (named in errors).
+
     Examples
     --------
     >>> config = RigConfig.load("docs/rig-example.json")
-    >>> config.robot.safe_pose.tolist(), config.curvature.diameters
-    ([0.0, 0.0, 50.0, 0.0, 0.0, 0.0], (30.0, 40.0, 50.0, 60.0, 70.0))
+    >>> config.robot.safe_pose.tolist(), sorted(config.benches)
+    ([0.0, 0.0, 50.0, 0.0, 0.0, 0.0], ['curvature', 'orientation'])
     >>> RigConfig.from_dict({"robot": {}, "camera": {}}, source="rig.json")
     Traceback (most recent call last):
     ...
-    activetouch.hardware.rig.RigConfigError: rig.json: robot.limits is required
+    activetouch.hardware.rig_section.RigConfigError: rig.json: robot.limits is required
     """
 
     robot: RobotConfig
     camera: CameraConfig
-    curvature: CurvatureBench | None = None
-    orientation: OrientationBench | None = None
+    benches: Mapping[str, Bench] = dataclasses.field(default_factory=dict)
     source: str = "rig config"
 
     @classmethod
-    def from_dict(cls, data: Any, source: str = "rig config") -> RigConfig:
-        """Read and check a rig description (the parsed JSON); :class:`RigConfigError` if bad."""
-        top = _Section(data, "", source)
+    def from_dict(
+        cls,
+        data: Any,
+        source: str = "rig config",
+        schemas: Mapping[str, BenchSchema] | None = None,
+    ) -> RigConfig:
+        """Read and check a rig description (the parsed JSON); :class:`RigConfigError` if bad.
+
+        ``schemas`` maps each bench section a rig file may hold to the
+        schema that reads it; by default those of the registered tasks
+        (:func:`registered_bench_schemas`).
+        """
+        schemas = registered_bench_schemas() if schemas is None else dict(schemas)
+        top = RigSection(data, "", source)
         robot = RobotConfig._read(top.section("robot"))
         camera = CameraConfig._read(top.section("camera"))
-        curvature = top.section("curvature", required=False)
-        orientation = top.section("orientation", required=False)
+        sections = {name: top.section(name, required=False) for name in schemas}
         top.done()
         benches = {
-            "curvature": None if curvature is None else _curvature(curvature),
-            "orientation": None if orientation is None else _orientation(orientation),
+            name: schemas[name](section)
+            for name, section in sections.items()
+            if section is not None
         }
         heights = [("robot.travel_height", robot.travel_height)]
         heights.append(("robot.safe_pose's z", float(robot.safe_pose[2])))
         for name, bench in benches.items():
-            if bench is None:
-                continue
             top_z = max(float(p[2]) for p in bench.protocol().poses()) + bench.clearance
             for what, z in heights:
                 if z < top_z:
@@ -530,11 +465,13 @@ class RigConfig:
                         f"{source}: {what}, {z:g} mm, is below the {name} bench's approach "
                         f"height of {top_z:g} mm: the arm would move across the objects"
                     )
-        return cls(robot, camera, benches["curvature"], benches["orientation"], source)
+        return cls(robot, camera, benches, source)
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> RigConfig:
-        """Read a rig file."""
+    def load(
+        cls, path: str | os.PathLike, schemas: Mapping[str, BenchSchema] | None = None
+    ) -> RigConfig:
+        """Read a rig file (``schemas`` as in :meth:`from_dict`)."""
         path = Path(path)
         try:
             text = path.read_text()
@@ -544,15 +481,13 @@ class RigConfig:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise RigConfigError(f"{path}: not valid JSON: {exc}") from None
-        return cls.from_dict(data, source=str(path))
+        return cls.from_dict(data, source=str(path), schemas=schemas)
 
     def to_dict(self, connection: bool = True) -> dict[str, Any]:
         """Plain JSON, defaults filled in; ``connection=False`` drops address and camera source."""
         out = {"robot": self.robot.to_dict(), "camera": self.camera.to_dict()}
-        for name in ("curvature", "orientation"):
-            bench = getattr(self, name)
-            if bench is not None:
-                out[name] = bench.to_dict()
+        for name, bench in self.benches.items():
+            out[name] = bench.to_dict()
         if not connection:
             out["robot"].pop("address")
             out["camera"].pop("source")
@@ -563,11 +498,11 @@ class RigConfig:
         text = json.dumps(self.to_dict(connection=False), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:12]
 
-    def bench(self, task: str) -> Bench:
-        """The bench of ``task`` ("curvature" or "orientation"), or a one-line error."""
-        if task not in ("curvature", "orientation"):
-            raise RigConfigError(f"rigs have curvature and orientation benches, not {task!r}")
-        bench = getattr(self, task)
-        if bench is None:
-            raise RigConfigError(f"{self.source} has no {task!r} section: the {task} task's bench")
-        return bench
+    def bench(self, name: str) -> Bench:
+        """The bench of section ``name``, or a one-line error."""
+        if name in self.benches:
+            return self.benches[name]
+        known = registered_bench_schemas()
+        if name not in known:
+            raise RigConfigError(f"rigs have {' and '.join(known)} benches, not {name!r}")
+        raise RigConfigError(f"{self.source} has no {name!r} section: the {name} task's bench")

@@ -94,14 +94,14 @@ class Rig:
 
     Examples
     --------
-    >>> from activetouch.hardware.rig_geometry import OrientationBench
+    >>> from activetouch.tasks.benches import OrientationBench
     >>> from activetouch.hardware.rig import CameraConfig, RobotConfig
     >>> from activetouch.hardware import WorkspaceLimits
     >>> limits = WorkspaceLimits([-20, -20, -10], [80, 20, 40], 50, 50, [-1, -1, -180], [1, 1, 180])
     >>> robot = RobotConfig(limits, np.zeros(6), np.zeros(6), np.array([0, 0, 30, 0, 0, 0.0]),
     ...                     20.0, (20.0, 20.0), (40.0, 40.0))
     >>> bench = OrientationBench([54, 0, 0, 0, 0, 0], radius=54.0)
-    >>> config = RigConfig(robot, CameraConfig(), orientation=bench)
+    >>> config = RigConfig(robot, CameraConfig(), {bench.task: bench})
     >>> with Rig(config, "sim", "sim", scene=bench.scene(), time_scale=0.1) as rig:
     ...     rig.travel([54, 0, 5, 0, 0, 0])
     ...     tap = rig.camera.tap(rig.robot, [54, 0, 0, 0, 0, 0], depth=5.0)

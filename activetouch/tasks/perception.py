@@ -20,10 +20,10 @@ from activetouch.estimators import (
     StateEstimator,
     fit_likelihood_scale,
 )
-from activetouch.hardware.collect import curvature_protocol, orientation_protocol
 from activetouch.policies import DecisionMaker
 from activetouch.policies.family import ActiveFocalFamily, PolicyContext, PolicyFamily
 from activetouch.tasks.agents import AgentFactory, HistogramAgent, KalmanAgent, ParticleAgent
+from activetouch.tasks.benches import read_curvature_bench, read_orientation_bench
 from activetouch.tasks.datasets import (
     TaskData,
     curvature_scene,
@@ -32,6 +32,7 @@ from activetouch.tasks.datasets import (
 )
 from activetouch.tasks.episode import Episode, run_episode
 from activetouch.tasks.focal_batch import EpisodeDraws, FocalBatch, FocalEngine
+from activetouch.tasks.protocols import curvature_protocol, orientation_protocol
 from activetouch.tasks.registry import TaskDefinition
 from activetouch.tasks.replay import ReplayWorld, TabulatedLikelihood
 from activetouch.tasks.reward import check_cost
@@ -580,6 +581,7 @@ CURVATURE = TaskDefinition(
     protocol=curvature_protocol,
     labels=("position", "object"),
     bench="curvature",
+    bench_schema=read_curvature_bench,
 )
 ORIENTATION = TaskDefinition(
     "orientation",
@@ -589,6 +591,7 @@ ORIENTATION = TaskDefinition(
     protocol=orientation_protocol,
     labels=("position", "angle"),
     bench="orientation",
+    bench_schema=read_orientation_bench,
 )
 DEFINITIONS = (CURVATURE, ORIENTATION)
 """The task definitions of this module, which the registry loads."""

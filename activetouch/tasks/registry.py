@@ -19,7 +19,7 @@ True
 >>> task_definition("pouring")
 Traceback (most recent call last):
 ...
-ValueError: unknown task 'pouring'; choose from curvature, orientation, contour
+ValueError: unknown task 'pouring'; choose from curvature, orientation, contour, edge
 """
 
 from __future__ import annotations
@@ -73,6 +73,10 @@ class TaskDefinition:
     bench : str, optional
         The rig file section of the bench it taps online; ``None`` if it does
         not learn on a rig.
+    bench_schema : callable, optional
+        ``bench_schema(section) -> Bench``: reads and checks that section
+        (a :class:`~activetouch.hardware.rig.RigSection`); needed with
+        ``bench`` unless another definition supplies the same section's schema.
     """
 
     name: str
@@ -85,6 +89,7 @@ class TaskDefinition:
     protocol: Callable[[Any], Any] | None = None
     labels: tuple[str, ...] = ()
     bench: str | None = None
+    bench_schema: Callable[[Any], Any] | None = None
 
     def __post_init__(self) -> None:
         if not self.name or not self.name.replace("-", "").replace("_", "").isalnum():
@@ -93,6 +98,8 @@ class TaskDefinition:
             raise ValueError(f"cost must be 'c' or 'weights', got {self.cost!r}")
         if not callable(self.build):
             raise TypeError(f"build must be callable, got {type(self.build).__name__}")
+        if self.bench_schema is not None and self.bench is None:
+            raise ValueError(f"task {self.name!r} has a bench_schema but no bench section")
 
     @property
     def data_name(self) -> str:
@@ -195,6 +202,30 @@ def task_definitions() -> tuple[TaskDefinition, ...]:
     """Every registered definition (once each)."""
     _load()
     return tuple({id(d): d for d in _REGISTRY.values()}.values())
+
+
+def bench_schemas() -> dict[str, Callable[[Any], Any]]:
+    """The rig file's bench sections, each with the schema that reads it, in registry order.
+
+    Two definitions may share a section (and its schema); two schemas for
+    one section are an error.
+
+    Examples
+    --------
+    >>> sorted(bench_schemas())
+    ['curvature', 'orientation']
+    """
+    schemas: dict[str, Callable[[Any], Any]] = {}
+    for definition in task_definitions():
+        if definition.bench is None or definition.bench_schema is None:
+            continue
+        known = schemas.setdefault(definition.bench, definition.bench_schema)
+        if known is not definition.bench_schema:
+            raise ValueError(
+                f"task {definition.name!r} gives the rig section {definition.bench!r} "
+                "a second schema"
+            )
+    return schemas
 
 
 def make_task(name: str, **arguments: Any) -> Task:

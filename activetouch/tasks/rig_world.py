@@ -16,7 +16,7 @@ from activetouch.tasks.world import World
 
 
 class TapSites(Protocol):
-    """Where a task's taps are: a bench of :mod:`activetouch.hardware.rig_geometry`."""
+    """Where a task's taps are: a bench of :mod:`activetouch.tasks.benches`."""
 
     task: str
     where: str
@@ -63,7 +63,7 @@ class RigWorld(World):
     Examples
     --------
     >>> from activetouch.hardware import WorkspaceLimits
-    >>> from activetouch.hardware.rig_geometry import CurvatureBench
+    >>> from activetouch.tasks.benches import CurvatureBench
     >>> from activetouch.hardware.sim import SimulatedRobot, SimulatedTacTip
     >>> bench = CurvatureBench([[0, 0, 0, 0, 0, 0], [150, 0, 0, 0, 0, 0]], diameters=[30, 40])
     >>> robot = SimulatedRobot(WorkspaceLimits([-50, -50, -10], [200, 50, 50], 50, 50))

@@ -66,7 +66,8 @@ def simulated_rig() -> RigConfig:
     Examples
     --------
     >>> rig = simulated_rig()
-    >>> len(rig.curvature.axis_poses), rig.orientation.radius, rig.robot.safe_pose.tolist()
+    >>> curvature, orientation = rig.bench("curvature"), rig.bench("orientation")
+    >>> len(curvature.axis_poses), orientation.radius, rig.robot.safe_pose.tolist()
     (5, 54.0, [0.0, 0.0, 40.0, 0.0, 0.0, 0.0])
     """
     # the rig file's camera settings need OpenCV: imported when a rig is built, not with the task

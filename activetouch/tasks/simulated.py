@@ -9,9 +9,9 @@ from numpy.typing import ArrayLike
 
 from activetouch.actions import Move
 from activetouch.data import TapDataset
-from activetouch.hardware.collect import curvature_protocol, orientation_protocol
 from activetouch.hardware.sim import SimulatedTacTip
 from activetouch.tasks.datasets import CYLINDER_DIAMETERS, curvature_scene, orientation_scene
+from activetouch.tasks.protocols import curvature_protocol, orientation_protocol
 from activetouch.tasks.world import World
 
 Site = Callable[[float, float], np.ndarray]

@@ -2,14 +2,9 @@ import numpy as np
 import pytest
 
 from activetouch.hardware import UnsafeMoveError, WorkspaceLimits
-from activetouch.hardware.collect import (
-    Protocol,
-    TapSite,
-    collect,
-    curvature_protocol,
-    orientation_protocol,
-)
+from activetouch.hardware.collect import Protocol, TapSite, collect
 from activetouch.hardware.sim import Cylinder, Disk, Scene, SimulatedRobot, SimulatedTacTip
+from activetouch.tasks.protocols import curvature_protocol, orientation_protocol
 
 
 def test_curvature_protocol_matches_the_dissertation():

@@ -1,5 +1,6 @@
 """The rig file: every field checked, errors that name the field, addresses and camera sources."""
 
+import ast
 import copy
 import json
 from pathlib import Path
@@ -7,9 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import activetouch.hardware
 from activetouch.hardware import UnsafeMoveError
 from activetouch.hardware.rig import RigConfig, RigConfigError, RobotAddress, parse_camera_source
+from activetouch.tasks.benches import CurvatureBench, OrientationBench, read_curvature_bench
 from activetouch.tasks.datasets import curvature_scene, orientation_scene
+from activetouch.tasks.registry import bench_schemas, task_names
 from activetouch.tasks.sim_rig import simulated_rig
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "docs" / "rig-example.json"
@@ -167,12 +171,16 @@ def test_the_built_in_simulated_rig_is_the_offline_bench():
     config = simulated_rig()
     scene, poses = curvature_scene()
     x = np.linspace(-40, 640, 3401)
-    np.testing.assert_array_equal(config.curvature.scene().height(x, 0.0), scene.height(x, 0.0))
-    np.testing.assert_array_equal(np.stack(config.curvature.axis_poses), np.stack(poses))
+    np.testing.assert_array_equal(
+        config.bench("curvature").scene().height(x, 0.0), scene.height(x, 0.0)
+    )
+    np.testing.assert_array_equal(np.stack(config.bench("curvature").axis_poses), np.stack(poses))
     disk, edge = orientation_scene()
     grid = np.meshgrid(np.linspace(-60, 60, 121), np.linspace(-60, 60, 121))
-    np.testing.assert_array_equal(config.orientation.scene().height(*grid), disk.height(*grid))
-    np.testing.assert_array_equal(config.orientation.edge_pose, edge)
+    np.testing.assert_array_equal(
+        config.bench("orientation").scene().height(*grid), disk.height(*grid)
+    )
+    np.testing.assert_array_equal(config.bench("orientation").edge_pose, edge)
     for task in ("curvature", "orientation"):
         protocol = config.bench(task).protocol()
         config.robot.check_sites(protocol.poses(), protocol.depth, protocol.clearance)
@@ -185,3 +193,31 @@ def test_check_sites_names_the_site_and_the_pose_that_is_unsafe():
         robot.check_sites([[0, 0, 0, 0, 0, 0], [5, 0, -1, 0, 0, 0]], depth=10, clearance=5)
     with pytest.raises(UnsafeMoveError, match=r"approach pose .* z = 55 mm"):
         robot.check_sites([[0, 0, 45, 0, 0, 0]], depth=5, clearance=10)
+
+
+def test_the_benches_are_the_sections_the_task_definitions_name(example):
+    config = RigConfig.from_dict(example)
+    assert list(config.benches) == list(bench_schemas()) == ["curvature", "orientation"]
+    assert isinstance(config.bench("curvature"), CurvatureBench)
+    assert isinstance(config.bench("orientation"), OrientationBench)
+
+
+def test_a_rig_read_with_a_users_bench_schema(example):
+    schemas = {"shelf": read_curvature_bench}
+    data = {"robot": example["robot"], "camera": example["camera"], "shelf": example["curvature"]}
+    config = RigConfig.from_dict(data, schemas=schemas)
+    assert list(config.benches) == ["shelf"]
+    assert len(config.bench("shelf").protocol()) == 2000
+    assert RigConfig.from_dict(config.to_dict(), schemas=schemas).digest() == config.digest()
+    with pytest.raises(RigConfigError, match=r"unknown field\(s\) curvature, orientation"):
+        RigConfig.from_dict(example, source="rig.json", schemas=schemas)
+
+
+def test_hardware_holds_no_task_names():
+    names = set(task_names())
+    found = []
+    for path in sorted((Path(activetouch.hardware.__file__).parent).rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Constant) and node.value in names:
+                found.append(f"{path.name}:{node.lineno} {node.value!r}")
+    assert found == []

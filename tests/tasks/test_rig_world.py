@@ -78,7 +78,7 @@ def test_moves_are_clipped_to_the_trained_range_and_made_at_the_clearance_height
 
 
 def test_an_unsafe_site_is_refused_before_the_arm_taps():
-    bench = simulated_rig().curvature
+    bench = simulated_rig().bench("curvature")
     robot = SimulatedRobot(WorkspaceLimits([-40, -40, -3], [640, 40, 50], 100, 90), [0, 0, 40])
     world = RigWorld(robot, SimulatedTacTip(bench.scene(), rng=0), bench, [0], [-20.0], features)
     with pytest.raises(UnsafeMoveError, match="z = -5 mm is below"):
@@ -114,7 +114,7 @@ def test_a_perception_task_runs_its_episodes_on_a_supplied_world(task_class):
 
 
 def test_training_taps_that_leave_filter_cells_empty_are_refused():
-    bench = simulated_rig().curvature
+    bench = simulated_rig().bench("curvature")
     robot = SimulatedRobot(LIMITS, pose=[0, 0, 40, 0, 0, 0])
     protocol = bench.protocol([-21.0, -20.0, -19.0], [0, 1])  # 1 mm apart, cells are 0.4 mm
     train = collect(robot, SimulatedTacTip(bench.scene(), rng=1), protocol, progress=False)

@@ -1,4 +1,11 @@
-"""Where the objects of a rig are: the benches the curvature and orientation protocols tap."""
+"""The rig benches of the curvature and orientation tasks, and their rig-file sections.
+
+A bench says where a task's objects are on a rig; its schema
+(:func:`read_curvature_bench`, :func:`read_orientation_bench`) reads and
+checks the rig file section of the same name. The task definitions hand
+these schemas to :class:`~activetouch.hardware.rig.RigConfig`, which knows
+no task.
+"""
 
 from __future__ import annotations
 
@@ -7,16 +14,24 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from activetouch.hardware.collect import (
+from activetouch.hardware.collect import Protocol
+from activetouch.hardware.rig_section import (
+    POSE,
+    RigSection,
+    parse_number,
+    parse_poses,
+    parse_positive,
+    parse_vector,
+)
+from activetouch.hardware.robot import as_pose
+from activetouch.hardware.sim.scene import Cylinder, Disk, Scene, Surface
+from activetouch.tasks.protocols import (
     CURVATURE_AXIS,
-    Protocol,
     curvature_pose,
     curvature_protocol,
     orientation_pose,
     orientation_protocol,
 )
-from activetouch.hardware.robot import as_pose
-from activetouch.hardware.sim.scene import Cylinder, Disk, Scene, Surface
 
 
 def _tap_depths(depth: float, clearance: float) -> tuple[float, float]:
@@ -227,5 +242,30 @@ class OrientationBench:
         }
 
 
-Bench = CurvatureBench | OrientationBench
-"""A task's bench."""
+def read_curvature_bench(s: RigSection) -> CurvatureBench:
+    """The curvature bench of a rig file section (its fields: ``docs/hardware.md``)."""
+    poses = s.get("axis_poses", parse_poses, f"a list of {POSE}, one per cylinder")
+    diameters = s.get(
+        "diameters", lambda v: tuple(parse_positive(x) for x in v), "diameters, mm", None
+    )
+    depth = s.get("depth", parse_positive, "a press depth, mm > 0", 5.0)
+    clearance = s.get("clearance", parse_positive, "an approach height, mm > 0", 5.0)
+    s.done()
+    try:
+        return CurvatureBench(poses, diameters, depth, clearance)
+    except ValueError as exc:
+        s.fail(str(exc))
+
+
+def read_orientation_bench(s: RigSection) -> OrientationBench:
+    """The orientation bench of a rig file section (its fields: ``docs/hardware.md``)."""
+    edge = s.get("edge_pose", parse_vector(6), f"{POSE} touching the edge")
+    normal = s.get("normal", parse_number, "the outward normal's direction, degrees", 0.0)
+    radius = s.get("radius", parse_positive, "the disk's radius, mm", None)
+    depth = s.get("depth", parse_positive, "a press depth, mm > 0", 5.0)
+    clearance = s.get("clearance", parse_positive, "an approach height, mm > 0", 5.0)
+    s.done()
+    try:
+        return OrientationBench(edge, normal, radius, depth, clearance)
+    except ValueError as exc:
+        s.fail(str(exc))
