@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from activetouch.cli import main
-from activetouch.search.study import load_summary, render
+from activetouch.experiments.study import load_summary, render
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -251,12 +251,12 @@ def test_version_and_debug(tmp_path):
 
 def test_a_bug_is_not_hidden_as_a_one_line_error(monkeypatch):
     """Only the project's own errors are one line; a plain ValueError is a bug to see."""
-    from activetouch import cli as module
+    from activetouch.cli import sim_abb as module
 
     def broken(args):
         raise ValueError("a bug")
 
-    monkeypatch.setattr(module, "_sim_abb", broken)
+    monkeypatch.setattr(module, "run", broken)
     with pytest.raises(ValueError, match="a bug"):
         main(["sim-abb"])
 

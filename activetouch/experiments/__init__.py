@@ -8,6 +8,10 @@
 - :func:`run_demo`: the main job of ``make demo``.
 - :mod:`~activetouch.experiments.collection` and :mod:`~activetouch.experiments.online`:
   ``activetouch collect`` and ``learn --online``, sessions on a rig.
+- :mod:`~activetouch.experiments.reporting`: the files and tables a finished
+  ``learn`` or ``surface`` leaves.
+- :mod:`~activetouch.experiments.study`: the optimiser comparison of appendix A
+  (``activetouch benchmark``): tables, Markdown, plots and CSV.
 
 This layer sits above :mod:`activetouch.tasks` and :mod:`activetouch.search`,
 beside :mod:`activetouch.cli`, which only parses arguments and calls it.

@@ -17,7 +17,7 @@ from activetouch.experiments.plot_style import (
     colour_limits_resolve_top,
     top_of_range,
 )
-from activetouch.search.study import curves_figure, load_summary
+from activetouch.experiments.study import curves_figure, load_summary
 
 
 def redrawn(path):
@@ -227,7 +227,7 @@ def test_noise_levels_label_the_focal_point_in_mm(tmp_path):
 
 
 def test_benchmark_curves_label_their_axes_and_keep_legends_off_the_data(tmp_path):
-    from activetouch.search.study import Budget, Case, run_case, save
+    from activetouch.experiments.study import Budget, Case, run_case, save
 
     budget = Budget(stochastic=20, bo_init=4, bo_trials=2)
     results = [run_case(Case(o, "branin"), 0, budget) for o in ("xnes", "bayes-ei")]

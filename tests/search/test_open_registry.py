@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import activetouch.search.registry as registry
+from activetouch.experiments.study import default_cases
 from activetouch.search import Bounds, make_optimiser, optimiser_names, register_optimiser
 from activetouch.search.snes import SNES
-from activetouch.search.study import default_cases
 
 BOUNDS = Bounds([0.0, 0.0], [1.0, 1.0])
 

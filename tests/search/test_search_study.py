@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from activetouch.cli import main
-from activetouch.search.study import (
+from activetouch.experiments.study import (
     Budget,
     Case,
     curves_figure,

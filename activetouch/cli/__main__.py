@@ -1,0 +1,7 @@
+"""``python -m activetouch.cli``."""
+
+import sys
+
+from activetouch.cli import main
+
+sys.exit(main())
