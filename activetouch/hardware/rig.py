@@ -1,8 +1,8 @@
 """The rig description: one JSON file with the arm's limits and frames, the camera, the benches.
 
 A rig file is a JSON object with the sections ``robot`` and ``camera``
-(required) and one section per bench, named as the task definitions name
-them (:attr:`~activetouch.tasks.registry.TaskDefinition.bench`) and read by
+(required) and one section per bench, named by the task definitions
+(the ``bench`` of a :class:`~activetouch.tasks.registry.TaskDefinition`) and read by
 the schema the definition supplies: ``hardware`` knows no task. Every field
 is checked when the file is read, unknown fields included (a misspelt
 ``safe_pose`` is an error, not a silent default), and an error names the
