@@ -29,7 +29,7 @@ def _split(options: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
     return env, options
 
 
-def curvature(render_mode: str | None = None, **options: Any) -> PerceptionEnv:
+def curvature_env(render_mode: str | None = None, **options: Any) -> PerceptionEnv:
     """``activetouch/Curvature-v0``: :class:`PerceptionEnv` over a :class:`CurvatureTask`.
 
     Environment options (``observation``, ``targets``, ``reach``,
@@ -40,20 +40,20 @@ def curvature(render_mode: str | None = None, **options: Any) -> PerceptionEnv:
     return PerceptionEnv(CurvatureTask(**task), render_mode=render_mode, **env)
 
 
-def orientation(render_mode: str | None = None, **options: Any) -> PerceptionEnv:
+def orientation_env(render_mode: str | None = None, **options: Any) -> PerceptionEnv:
     """``activetouch/Orientation-v0``: :class:`PerceptionEnv` over an :class:`OrientationTask`."""
     env, task = _split(options)
     return PerceptionEnv(OrientationTask(**task), render_mode=render_mode, **env)
 
 
-def contour(
+def contour_env(
     render_mode: str | None = None, offset: float = 0.0, reach: int | None = None, **task: Any
 ) -> ContourEnv:
     """``activetouch/Contour-v0``: :class:`ContourEnv`; other options go to :class:`ContourTask`."""
     return ContourEnv(ContourTask(**task), offset=offset, reach=reach, render_mode=render_mode)
 
 
-def edge(render_mode: str | None = None, **options: Any) -> PerceptionEnv:
+def edge_env(render_mode: str | None = None, **options: Any) -> PerceptionEnv:
     """``activetouch/Edge-v0``: :class:`PerceptionEnv` over the real TacTip's :class:`EdgeTask`.
 
     The task is built (its taps read, its models fitted or loaded from the
@@ -66,7 +66,7 @@ def edge(render_mode: str | None = None, **options: Any) -> PerceptionEnv:
     return PerceptionEnv(edge_task(**task), render_mode=render_mode, **env)
 
 
-def curvature_vector(num_envs: int, **options: Any) -> PerceptionVectorEnv:
+def curvature_vector_env(num_envs: int, **options: Any) -> PerceptionVectorEnv:
     """The batched curvature environment, for ``gymnasium.make_vec``.
 
     ``gymnasium.make_vec("activetouch/Curvature-v0", n,
@@ -77,8 +77,8 @@ def curvature_vector(num_envs: int, **options: Any) -> PerceptionVectorEnv:
     return PerceptionVectorEnv(CurvatureTask(**task), num_envs, **env)
 
 
-def orientation_vector(num_envs: int, **options: Any) -> PerceptionVectorEnv:
-    """The batched orientation environment (:func:`curvature_vector` for orientation)."""
+def orientation_vector_env(num_envs: int, **options: Any) -> PerceptionVectorEnv:
+    """The batched orientation environment (:func:`curvature_vector_env` for orientation)."""
     env, task = _split(options)
     return PerceptionVectorEnv(OrientationTask(**task), num_envs, **env)
 
@@ -87,17 +87,17 @@ def register() -> None:
     """Register :data:`ENV_IDS` with Gymnasium (done on import of :mod:`activetouch.envs`)."""
     here = __name__
     entries = (
-        (ENV_IDS[0], "curvature", "curvature_vector"),
-        (ENV_IDS[1], "orientation", "orientation_vector"),
-        (ENV_IDS[2], "contour", None),
-        (ENV_IDS[3], "edge", None),
+        (ENV_IDS[0], curvature_env, curvature_vector_env),
+        (ENV_IDS[1], orientation_env, orientation_vector_env),
+        (ENV_IDS[2], contour_env, None),
+        (ENV_IDS[3], edge_env, None),
     )
     for env_id, entry, vector in entries:
         if env_id in gym.registry:
             continue
         gym.register(
             env_id,
-            entry_point=f"{here}:{entry}",
-            vector_entry_point=None if vector is None else f"{here}:{vector}",
+            entry_point=f"{here}:{entry.__name__}",
+            vector_entry_point=None if vector is None else f"{here}:{vector.__name__}",
             disable_env_checker=False,
         )

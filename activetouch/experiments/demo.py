@@ -14,6 +14,7 @@ from activetouch.experiments.learning import learn
 from activetouch.experiments.progress import working
 from activetouch.experiments.run_directory import check_output_directory
 from activetouch.experiments.task_spec import TaskSpec
+from activetouch.tasks.perception import CURVATURE
 
 DEMO_FILES = ("config.json", "summary.json", "run-00.jsonl")
 
@@ -41,7 +42,7 @@ def run_demo(
         (out / name).unlink(missing_ok=True)
     rng = np.random.default_rng(np.random.SeedSequence([seed, 99]))
     start = time.perf_counter()
-    spec = TaskSpec("curvature", {"c": 0.1})
+    spec = TaskSpec(CURVATURE.name, {"c": 0.1})
     task = spec.task
     ready = time.perf_counter() - start
     echo(f"curvature task (5 cylinders, simulated TacTip): ready in {ready:.1f} s")

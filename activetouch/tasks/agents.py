@@ -23,6 +23,7 @@ import json
 import os
 import weakref
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
@@ -403,3 +404,79 @@ class KalmanAgent(NeuralAgent):
         return KalmanFilter(
             state_space(task), self.likelihood(task), motion_model(task), segments=segments
         )
+
+
+AgentSpec = str | Callable[[FocalPerceptionTask], StateEstimator]
+"""A task's ``estimator=`` option: a registered agent's name, or ``agent(task) -> estimator``."""
+
+_AGENTS: dict[str, Callable[[], AgentFactory]] = {
+    "histogram": HistogramAgent,
+    "particle": ParticleAgent,
+    "kalman": KalmanAgent,
+}
+
+
+def register_agent(name: str, make: Callable[[], AgentFactory], replace: bool = False) -> None:
+    """Register an agent under ``name``, so that tasks accept ``estimator=name``.
+
+    ``make()`` builds the agent with its defaults. Registering a taken name
+    raises ``ValueError`` unless ``replace`` is true.
+
+    Examples
+    --------
+    >>> register_agent("wide particle", lambda: ParticleAgent(n_particles=2000))
+    >>> "wide particle" in agent_names()
+    True
+    >>> type(make_agent("wide particle")).__name__
+    'ParticleAgent'
+    >>> unregister_agent("wide particle")
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"an agent's name must be a non-empty string, got {name!r}")
+    if name in _AGENTS and not replace:
+        raise ValueError(f"an agent named {name!r} is already registered")
+    _AGENTS[name] = make
+
+
+def unregister_agent(name: str) -> None:
+    """Remove a registered agent (``KeyError`` if there is none of that name)."""
+    del _AGENTS[name]
+
+
+def agent_names() -> tuple[str, ...]:
+    """The names a task's ``estimator=`` option accepts, in registration order."""
+    return tuple(_AGENTS)
+
+
+def make_agent(
+    spec: AgentSpec,
+    defaults: dict[str, Callable[[FocalPerceptionTask], StateEstimator]] | None = None,
+) -> Callable[[FocalPerceptionTask], StateEstimator]:
+    """The agent of a task's ``estimator=`` option.
+
+    A callable is returned as it is; a name is looked up first in
+    ``defaults`` (a task's own configured agents, e.g. the one that trains
+    its model) and then in the registry.
+
+    Raises
+    ------
+    ValueError
+        For a name that is neither registered nor in ``defaults``.
+
+    Examples
+    --------
+    >>> make_agent("histogram")
+    HistogramAgent()
+    >>> make_agent("grid")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: estimator must be one of ('histogram', 'particle', 'kalman') or a callable, ...
+    """
+    if callable(spec):
+        return spec
+    if defaults is not None and spec in defaults:
+        return defaults[spec]
+    if isinstance(spec, str) and spec in _AGENTS:
+        return _AGENTS[spec]()
+    names = tuple(dict.fromkeys((*(defaults or {}), *_AGENTS)))
+    raise ValueError(f"estimator must be one of {names} or a callable, got {spec!r}")

@@ -13,10 +13,10 @@ from numpy.typing import ArrayLike
 from activetouch.beliefs import GridAxis, GridBelief
 from activetouch.data import TapDataset
 from activetouch.datasets.pose_error import angle_class, angle_difference, random_split
-from activetouch.estimators import HistogramFilter, StateEstimator
+from activetouch.estimators import StateEstimator
 from activetouch.estimators.grid_marginal import MarginalGridLikelihood
 from activetouch.policies import ActiveFocal
-from activetouch.tasks.agents import NeuralConfig, ParticleAgent
+from activetouch.tasks.agents import AgentFactory, NeuralConfig, ParticleAgent, make_agent
 from activetouch.tasks.datasets import TaskData
 from activetouch.tasks.episode import Episode, run_episode
 from activetouch.tasks.perception import Surface
@@ -67,8 +67,10 @@ class EdgeTask(Task):
         The policy box; focal points over the recorded positions by default.
     max_steps : int
         Taps after which a decision is forced.
-    estimator : {"histogram", "particle"} or callable
-        ``callable(task) -> StateEstimator`` for any other.
+    estimator : str or callable
+        A registered agent's name (:func:`~activetouch.tasks.agents.agent_names`;
+        "particle" is the task's own particle filter over the model it
+        trained), or ``callable(task) -> StateEstimator`` for any other.
     replay_k : int
         A tap is drawn from the ``k`` recordings nearest the pose.
     where_scale, what_scale : float
@@ -109,10 +111,6 @@ class EdgeTask(Task):
         cache: str | os.PathLike | None = None,
     ) -> None:
         self.c = check_cost(c)
-        if not (estimator in ("histogram", "particle") or callable(estimator)):
-            raise ValueError(
-                f"estimator must be 'histogram', 'particle' or a callable, got {estimator!r}"
-            )
         if int(max_steps) < 1:
             raise ValueError(f"max_steps must be >= 1, got {max_steps}")
         self.max_steps = int(max_steps)
@@ -167,15 +165,8 @@ class EdgeTask(Task):
         self.table = self.grid_model.log_likelihood_table(self._features["test"])
         self.observation_model = TabulatedLikelihood(self.grid_model, self.table)
         self._estimator_spec = estimator
-        if estimator == "histogram":
-            # Any: the agents take any task with the attributes they read (FocalPerceptionTask)
-            self.agent: Callable[[Any], StateEstimator] = lambda task: HistogramFilter(
-                (task.where_axis, task.what_axis), task.observation_model
-            )
-        elif estimator == "particle":
-            self.agent = self._neural
-        elif callable(estimator):
-            self.agent = estimator
+        # the task's own particle agent is the one that trained the shared model
+        self.agent = make_agent(estimator, {"particle": self._neural})
 
     @staticmethod
     def _relabelled(rec: BristolRecording, where: str, what: str) -> TapDataset:
@@ -218,7 +209,8 @@ class EdgeTask(Task):
     def policy(self, theta: ArrayLike) -> ActiveFocal:
         """The active focal policy of ``theta = (threshold, focal point mm)``."""
         t = self.check_thetas(np.asarray(theta, dtype=float).reshape(1, -1))[0]
-        resolution = self.spacing if self._estimator_spec == "histogram" else None
+        grid = isinstance(self.agent, AgentFactory) and self.agent.grid_moves
+        resolution = self.spacing if grid else None
         return ActiveFocal(t[0], t[1], "position", "angle", self.max_steps, resolution)
 
     def estimator(self) -> StateEstimator:

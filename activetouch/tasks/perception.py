@@ -22,7 +22,7 @@ from activetouch.estimators import (
 )
 from activetouch.policies import DecisionMaker
 from activetouch.policies.family import ActiveFocalFamily, PolicyContext, PolicyFamily
-from activetouch.tasks.agents import AgentFactory, HistogramAgent, KalmanAgent, ParticleAgent
+from activetouch.tasks.agents import AgentFactory, make_agent
 from activetouch.tasks.benches import read_curvature_bench, read_orientation_bench
 from activetouch.tasks.datasets import (
     TaskData,
@@ -40,9 +40,6 @@ from activetouch.tasks.task import Task
 from activetouch.tasks.world import World
 
 EstimatorSpec = str | Callable[["FocalPerceptionTask"], StateEstimator]
-
-ESTIMATORS = ("histogram", "particle", "kalman")
-"""The estimator names a task accepts (or pass a callable ``f(task) -> StateEstimator``)."""
 
 
 @dataclass(frozen=True)
@@ -128,8 +125,11 @@ class FocalPerceptionTask(Task):
         are calibrated. Calibrated single taps make repeated taps at one
         place over-confident, and the BRL value gives objective surfaces much
         closer to the dissertation's, hence the default.
-    estimator : {"histogram", "particle", "kalman"} or callable
-        The agent's state estimator: the grid filter above, or the continuous
+    estimator : str or callable
+        The agent's state estimator, by a registered agent's name
+        (:func:`~activetouch.tasks.agents.agent_names`: "histogram",
+        "particle", "kalman" and any :func:`~activetouch.tasks.agents.register_agent`
+        added): the grid filter above, or the continuous
         agents of appendix B (:class:`~activetouch.tasks.agents.ParticleAgent`,
         :class:`~activetouch.tasks.agents.KalmanAgent` with their defaults,
         whose neural observation model trains on first use and is cached on
@@ -211,7 +211,7 @@ class FocalPerceptionTask(Task):
         self.data = data
         self.workers = int(workers)
         self._estimator_spec = estimator
-        self.agent = self._estimator_factory(estimator)
+        self.agent = make_agent(estimator)
         """Builds each episode's estimator: ``agent(task) -> StateEstimator``."""
         grid_moves = isinstance(self.agent, AgentFactory) and self.agent.grid_moves
         self.quantise_moves = grid_moves if quantise_moves is None else bool(quantise_moves)
@@ -367,18 +367,6 @@ class FocalPerceptionTask(Task):
     def estimator(self) -> StateEstimator:
         """A fresh state estimator for one episode."""
         return self.agent(self)
-
-    @staticmethod
-    def _estimator_factory(spec: EstimatorSpec) -> Callable[[FocalPerceptionTask], StateEstimator]:
-        if callable(spec):
-            return spec
-        if spec == "histogram":
-            return HistogramAgent()
-        if spec == "particle":
-            return ParticleAgent()
-        if spec == "kalman":
-            return KalmanAgent()
-        raise ValueError(f"estimator must be one of {ESTIMATORS} or a callable, got {spec!r}")
 
     # -- episodes --------------------------------------------------------------
     def episode(self, theta: ArrayLike, rng: np.random.Generator) -> Episode:

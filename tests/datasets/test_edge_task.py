@@ -64,7 +64,7 @@ def test_registered_and_picklable(sim_edge, tmp_path):
     spec = TaskSpec("edge", {"folder": str(sim_edge), "rows": slice(0, 200)})
     assert pickle.loads(pickle.dumps(spec)).name == "edge"
     with pytest.raises(ValueError, match="estimator must be"):
-        make_task("edge", folder=sim_edge, estimator="kalman", rows=slice(0, 100), cache=tmp_path,
+        make_task("edge", folder=sim_edge, estimator="grid", rows=slice(0, 100), cache=tmp_path,
                   training=FAST, features=_embedding(tmp_path, epochs=2))  # fmt: skip
 
 
