@@ -64,8 +64,10 @@ class FocalPerceptionTask(Protocol):
     where_range: tuple[float, float]
     spacing: float
     what_period: float | None
-    observation_model: ObservationModel
     cache: str | os.PathLike | Path | None
+
+    @property
+    def observation_model(self) -> ObservationModel: ...
 
     def features(self, dataset: TapDataset) -> np.ndarray: ...
 

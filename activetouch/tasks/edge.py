@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -16,7 +16,13 @@ from activetouch.datasets.pose_error import angle_class, angle_difference, rando
 from activetouch.estimators import StateEstimator
 from activetouch.estimators.grid_marginal import MarginalGridLikelihood
 from activetouch.policies import ActiveFocal
-from activetouch.tasks.agents import AgentFactory, NeuralConfig, ParticleAgent, make_agent
+from activetouch.tasks.agents import (
+    AgentFactory,
+    AgentSpec,
+    NeuralConfig,
+    ParticleAgent,
+    make_agent,
+)
 from activetouch.tasks.datasets import TaskData
 from activetouch.tasks.episode import Episode, run_episode
 from activetouch.tasks.perception import Surface
@@ -31,7 +37,7 @@ if TYPE_CHECKING:
     from activetouch.datasets.bristol import BristolRecording
     from activetouch.datasets.features import TapFeatures
 
-EstimatorSpec = str | Callable[["EdgeTask"], StateEstimator]
+EstimatorSpec = AgentSpec
 
 
 class EdgeTask(Task):
