@@ -7,8 +7,9 @@
   (matched pin displacements, masked downsampled images, PCA).
 """
 
-from importlib import import_module
 from typing import TYPE_CHECKING
+
+from activetouch.lazy_import import lazy_attributes
 
 if TYPE_CHECKING:
     from activetouch.datasets.bristol import BristolRecording, read_bristol
@@ -27,10 +28,7 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        return getattr(import_module(f"activetouch.datasets.{_LAZY[name]}"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _LAZY)
 
 
 __all__ = [

@@ -14,7 +14,6 @@
   :mod:`~activetouch.hardware.collect_checkpoint` (resumable collection).
 """
 
-from importlib import import_module
 from typing import TYPE_CHECKING
 
 from activetouch.hardware.robot import (
@@ -25,6 +24,7 @@ from activetouch.hardware.robot import (
     as_pose,
 )
 from activetouch.hardware.sensor import TactileSensor, pressed_pose
+from activetouch.lazy_import import lazy_attributes
 
 if TYPE_CHECKING:
     from activetouch.hardware.abb import (
@@ -56,10 +56,7 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        return getattr(import_module(f"activetouch.hardware.{_LAZY[name]}"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _LAZY)
 
 
 __all__ = [

@@ -8,12 +8,12 @@ tip at the controller's live pose, so the real hardware adapters run end
 to end without a rig.
 """
 
-from importlib import import_module
 from typing import TYPE_CHECKING
 
 from activetouch.hardware.sim.robot import SimulatedRobot
 from activetouch.hardware.sim.scene import Cylinder, Disk, FlatSurface, Scene, Surface
 from activetouch.hardware.sim.tactip import SimulatedTacTip, TacTipGeometry, press_profile
+from activetouch.lazy_import import lazy_attributes
 
 if TYPE_CHECKING:
     from activetouch.hardware.sim.abb_controller import Fault, SimulatedAbbController
@@ -31,10 +31,7 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        return getattr(import_module(f"activetouch.hardware.sim.{_LAZY[name]}"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _LAZY)
 
 
 __all__ = [
