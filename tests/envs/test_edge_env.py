@@ -60,20 +60,7 @@ def test_decisions_are_scored_by_angle_class(edge_env):
     assert not correct(5.0, {"angle": 10.1})
 
 
-def drive(env, policy, seed):
-    """One episode of ``env`` with a decision maker's actions; (rewards, last info)."""
-    env.reset(seed=seed)
-    rewards = []
-    while True:
-        action = env.action_of(policy.decide(env.agent_state))
-        _, reward, terminated, truncated, info = env.step(action)
-        rewards.append(reward)
-        assert not truncated
-        if terminated:
-            return rewards, info
-
-
-def test_episode_return_equals_the_edge_tasks_for_the_active_focal_decisions(edge_env):
+def test_episode_return_equals_the_edge_tasks_for_the_active_focal_decisions(edge_env, drive):
     env = edge_env.unwrapped
     task = env.view.task
     lo, hi = task.param_bounds

@@ -36,19 +36,6 @@ def contour(orientation):
     return ContourTask(iterations=4, data=orientation.data)
 
 
-def drive(env, policy, seed):
-    """One episode of ``env`` with a decision maker's actions; (rewards, last info)."""
-    env.reset(seed=seed)
-    rewards = []
-    while True:
-        action = env.action_of(policy.decide(env.agent_state))
-        _, reward, terminated, truncated, info = env.step(action)
-        rewards.append(reward)
-        assert not truncated
-        if terminated:
-            return rewards, info
-
-
 @pytest.mark.parametrize("env_id", [i for i in ENV_IDS if i != "activetouch/Edge-v0"])
 def test_registered_environments_pass_gymnasiums_checker(env_id, curvature, orientation):
     data = curvature.data if "Curvature" in env_id else orientation.data
@@ -59,7 +46,7 @@ def test_registered_environments_pass_gymnasiums_checker(env_id, curvature, orie
 
 
 @pytest.mark.parametrize("name", ["curvature", "orientation"])
-def test_episode_return_equals_the_tasks_for_the_active_focal_decisions(name, request):
+def test_episode_return_equals_the_tasks_for_the_active_focal_decisions(name, request, drive):
     task = request.getfixturevalue(name)
     env = PerceptionEnv(task)
     lo, hi = task.param_bounds
@@ -161,7 +148,7 @@ def test_features_observation_is_the_tap(curvature):
     assert np.array_equal(first[0], obs)
 
 
-def test_a_users_estimator_drives_the_same_environment(curvature):
+def test_a_users_estimator_drives_the_same_environment(curvature, drive):
     built = []
 
     def my_filter(task):
