@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -194,14 +195,22 @@ def test_a_kill_as_soon_as_the_directory_appears_leaves_a_resumable_run(tmp_path
          "is a MATLAB file, not a tap dataset"),
     ],
 )  # fmt: skip
-def test_bad_input_gets_one_line_and_writes_nothing(tmp_path, args, message):
+def test_bad_input_gets_one_line_and_writes_nothing(tmp_path, monkeypatch, capsys, args, message):
+    """In process (the subprocess path is the other tests'): exit status 2 and one line."""
     (tmp_path / "file").write_text("not a directory")
     (tmp_path / "tacData.mat").write_bytes(b"MATLAB 5.0 MAT-file, Platform: GLNXA64" + bytes(90))
     args = ["file" if a == "FILE" else "tacData.mat" if a == "MAT" else a for a in args]
-    result = cli(tmp_path, *args)
-    assert result.returncode == 2
-    assert message in one_error_line(result.stderr)
-    assert "Warning" not in result.stderr
+    monkeypatch.chdir(tmp_path)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            status = main(args)
+        except SystemExit as exc:  # argparse's own errors
+            status = exc.code
+    stderr = capsys.readouterr().err
+    assert status == 2
+    assert message in one_error_line(stderr)
+    assert "Warning" not in stderr and not caught, [str(w.message) for w in caught]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "tacData.mat"]
 
 
