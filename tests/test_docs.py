@@ -15,12 +15,15 @@ NEEDS = re.compile(r"<!-- needs data: (\S+) -->")  # a tutorial on data that may
 
 @pytest.fixture
 def registries_restored():
-    """Tasks and optimisers a tutorial registers (tutorial 07) do not outlive it."""
+    """Tasks, optimisers and agents a tutorial registers (tutorial 07) do not outlive it."""
     from activetouch.search.registry import optimiser_names, unregister_optimiser
+    from activetouch.tasks.agents import agent_names, unregister_agent
     from activetouch.tasks.registry import task_names, unregister_task
 
-    tasks, optimisers = set(task_names()), set(optimiser_names())
+    tasks, optimisers, agents = set(task_names()), set(optimiser_names()), set(agent_names())
     yield
+    for name in set(agent_names()) - agents:
+        unregister_agent(name)
     for name in set(task_names()) - tasks:
         unregister_task(name)
     for name in set(optimiser_names()) - optimisers:
