@@ -38,7 +38,9 @@ SIM_LIMITS = WorkspaceLimits(
 )
 """Workspace of the simulated bench (work frame, mm and degrees)."""
 
-_SIM_VERSION = 2  # bump when the simulation changes in a way its parameters do not show
+# bump when the simulation changes in a way its parameters do not show; 3: taps no longer
+# depend on the BLAS thread setting (version 2's two-thread products rounded some by 1 ulp)
+_SIM_VERSION = 3
 
 
 class TaskData(NamedTuple):

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 from scipy.stats import multivariate_normal
+from threadpoolctl import threadpool_limits
 
 from activetouch.actions import Move
 from activetouch.beliefs import ContinuousVariable, DiscreteVariable, StateSpace
@@ -219,6 +220,41 @@ def test_training_is_deterministic_and_leaves_torch_global_state_alone():
     for key in ("0.weight", "2.bias"):
         np.testing.assert_array_equal(fits[0]._weights[key], fits[1]._weights[key])
         assert not np.array_equal(fits[0]._weights[key], fits[2]._weights[key])
+
+
+def test_a_network_trained_on_simulated_taps_is_the_same_whatever_the_thread_setting():
+    # appendix B's drift, small: the same cylinder taps simulated and the same network
+    # trained with one thread and with two (BLAS and torch) give the same early stop and
+    # weights (two-thread products once rounded some taps by 1 ulp, and the stop moved)
+    from activetouch.hardware.sim import SimulatedTacTip
+    from activetouch.tasks.registry import task_definition
+
+    definition = task_definition("curvature")
+    scene, poses = definition.scene()
+    protocol = definition.protocol(poses).subset(np.arange(30, 70))
+    labels = protocol.labels()
+    space = StateSpace(
+        [
+            DiscreteVariable("object", [0, 1, 2, 3, 4]),
+            ContinuousVariable("position", -40.0, 0.0, 0.4),
+        ]
+    )
+    poses = [site.pose for site in protocol.sites]
+    torch_threads, fits = torch.get_num_threads(), []
+    try:
+        for threads in (1, 2):
+            torch.set_num_threads(threads)
+            with threadpool_limits(threads):
+                taps = SimulatedTacTip(scene, rng=0).taps_at(poses, protocol.depth, chunk=1)
+                model = NeuralGaussianLikelihood(
+                    space, hidden_sizes=(4,), max_iterations=100, patience=3
+                )
+                fits.append(model.fit(labels, taps[:, 7] - taps[:, 0], np.random.default_rng(0)))
+    finally:
+        torch.set_num_threads(torch_threads)
+    assert fits[0].iterations == fits[1].iterations
+    for key, value in fits[0]._weights.items():
+        np.testing.assert_array_equal(value, fits[1]._weights[key])
 
 
 def test_encodings():

@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from threadpoolctl import threadpool_limits
 
 from activetouch.data import TapDataset
 from activetouch.hardware.sim import (
@@ -60,6 +61,23 @@ def test_deterministic_for_a_seed_and_noisy_across_taps():
     np.testing.assert_array_equal(a, b)
     spread = np.abs(a[0] - a[1]).max()
     assert 0.01 < spread < 2.0
+
+
+def test_taps_are_the_same_whatever_the_blas_thread_setting():
+    # With two BLAS threads the skin-stretch product rounded 8 of these 40 cylinder taps
+    # differently (by 1 ulp); the datasets collected with either setting then trained
+    # appendix B's network to different early stops (1252 or 1253 L-BFGS iterations).
+    from activetouch.tasks.registry import task_definition
+
+    definition = task_definition("curvature")
+    scene, poses = definition.scene()
+    protocol = definition.protocol(poses)
+    sites = np.array([site.pose for site in protocol.sites[30:70]])
+    taps = []
+    for threads in (1, 2):
+        with threadpool_limits(threads):
+            taps.append(SimulatedTacTip(scene, rng=0).taps_at(sites, protocol.depth, chunk=1))
+    np.testing.assert_array_equal(taps[0], taps[1])
 
 
 def test_rotation_turns_the_pattern():

@@ -11,6 +11,7 @@ from numpy.typing import ArrayLike
 from activetouch.hardware.robot import Robot, as_pose
 from activetouch.hardware.sensor import TactileSensor, pressed_pose
 from activetouch.hardware.sim.scene import Surface
+from activetouch.threads import limited_threads
 
 
 @dataclass(frozen=True)
@@ -268,9 +269,18 @@ class SimulatedTacTip(TactileSensor):
         """Noise-free pin displacements of a press held at ``depth`` mm, pixels, (n, pins, 2)."""
         p = np.atleast_2d(np.asarray(poses, dtype=float))
         delta = self.indentation(p, np.full((p.shape[0], 1), float(depth)))[:, 0]
-        return self._to_pixels(delta @ self._response)
+        return self._stretch(delta)
 
-    def _to_pixels(self, d_uv: np.ndarray) -> np.ndarray:
+    def _stretch(self, delta: np.ndarray) -> np.ndarray:
+        """Pin displacements (px, ``(..., pins, 2)``) of indentations ``delta`` (mm, ``(..., G)``).
+
+        The product runs on one BLAS thread whatever ``OPENBLAS_NUM_THREADS``
+        says: a two-thread product rounds a third of the taps differently
+        (by 1 ulp), and the datasets collected from them, the models trained
+        on those and the results would depend on the thread setting.
+        """
+        with limited_threads(1):
+            d_uv = delta @ self._response
         # the camera turns with the tip, so sensor-frame displacements map straight to pixels
         return d_uv.reshape(*d_uv.shape[:-1], self.n_pins, 2) * self.geometry.scale
 
@@ -307,7 +317,7 @@ class SimulatedTacTip(TactileSensor):
         jittered[:, 5] += self.rng.normal(0.0, self.angle_sd, n)
         press = np.maximum(depth + self.rng.normal(0.0, self.depth_sd, n), 0.0)
         delta = self.indentation(jittered, press[:, None] * self.profile[None, :])
-        elastic = self._to_pixels(delta @ self._response)
+        elastic = self._stretch(delta)
         peak = int(np.argmax(self.profile))
         creep = np.clip((np.arange(self.frames) - peak) / (self.frames - 1 - peak), 0.0, 1.0)
         drift = self.residual * elastic[:, peak][:, None] * creep[None, :, None, None]
