@@ -17,7 +17,8 @@ for the curvature and orientation tasks and writes, under ``--out``
   angle per step, beside the truth (tables B.2 and B.3);
 - ``particles_b2.png``, ``particles_b4.png``: the particles of that episode
   after each resampling, resampled and respawned ones marked (figures B.2
-  and B.4);
+  and B.4), drawn from ``particles_b2.npz``, ``particles_b4.npz`` (the
+  particles and true states, so ``--redraw`` can draw them again);
 - ``accuracy_curvature.png``, ``accuracy_orientation.png`` and
   ``accuracy.csv``: accuracy and error per tap over ``--episodes`` episodes
   (10 taps each, the same start states for every filter) for the histogram
@@ -49,6 +50,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 
 from activetouch.actions import Move
 from activetouch.estimators import HistogramFilter, ParticleFilter, StateEstimator
@@ -224,41 +226,85 @@ def scatter_particles(ax, x, y, fresh, first: bool, size: float = 14) -> None:
         )
 
 
-def plot_particles(task, snapshots, truths, path: Path, figure: str) -> None:
-    """Particles before the first tap and after each of the next resamplings, with a zoom."""
-    classes = task.what_period is None
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), sharex=True, sharey=True)
+def save_particles(task, snapshots, truths, path: Path) -> None:
+    """The particles of every snapshot and the true states, for :func:`plot_particles`.
+
+    Particles are stored in single precision (to about 4e-6 mm and 3e-5 degrees), which
+    halves the file for a figure that cannot show the difference.
+    """
+    arrays: dict[str, np.ndarray] = {
+        "names": np.array([task.where_name, task.what_name]),
+        "classes": np.array(task.what_period is None),
+        "true_where": np.array([t[task.where_name] for t in truths]),
+        "true_what": np.array([t[task.what_name] for t in truths]),
+    }
+    for i, (states, fresh) in enumerate(snapshots):
+        arrays[f"where_{i}"] = states[task.where_name].astype(np.float32)
+        arrays[f"what_{i}"] = states[task.what_name].astype(np.float32)
+        arrays[f"respawned_{i}"] = fresh
+    np.savez_compressed(path, **arrays)
+
+
+def _zoom_limits(values: np.ndarray, truth: float, least: float) -> tuple[float, float]:
+    """Limits round the truth that take in the central 98% of ``values`` (half-width >= least)."""
+    lo, hi = np.quantile(values, [0.01, 0.99]) if values.size else (truth, truth)
+    half = max(least, 1.15 * max(truth - lo, hi - truth))
+    return truth - half, truth + half
+
+
+def plot_particles(stored: Path, path: Path, figure: str) -> None:
+    """Particles before the first tap and after each of the next resamplings, with a zoom.
+
+    ``stored`` is the ``.npz`` of :func:`save_particles`.
+    """
+    data = np.load(stored)
+    where_name = str(data["names"][0])
+    classes = bool(data["classes"])
+    snapshots = sum(1 for k in data.files if k.startswith("where_"))
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7.8), sharex=True, sharey=True)
     rng = np.random.default_rng(0)  # jitter of the cylinder rows only, so stacked particles show
-    for i, ax in enumerate(axes.flat[: min(6, len(snapshots))]):
-        states, fresh = snapshots[i]
-        x = states[task.where_name]
-        y = states[task.what_name] + (1 + rng.uniform(-0.3, 0.3, x.size) if classes else 0)
+    for i, ax in enumerate(axes.flat[: min(6, snapshots)]):
+        x, fresh = data[f"where_{i}"], data[f"respawned_{i}"].astype(bool)
+        y = data[f"what_{i}"] + (1 + rng.uniform(-0.3, 0.3, x.size) if classes else 0)
         scatter_particles(ax, x, y, fresh, i == 0)
-        truth = truths[min(i, len(truths) - 1)]  # the sensor's state at the next tap
-        tx, ty = truth[task.where_name], truth[task.what_name] + (1 if classes else 0)
+        j = min(i, data["true_where"].size - 1)  # the sensor's state at the next tap
+        tx, ty = float(data["true_where"][j]), float(data["true_what"][j]) + (1 if classes else 0)
         ax.axvline(tx, color="k", ls=":", lw=0.8, label="true state")
         ax.axhline(ty, color="k", ls=":", lw=0.8)
         if i > 0:  # the resampled cluster is far narrower than the panel: zoom in on it
-            zoom = ax.inset_axes([0.04, 0.04, 0.36, 0.36])
+            zoom = ax.inset_axes([0.09, 0.08, 0.34, 0.34])
             scatter_particles(zoom, x, y, fresh, False, size=8)
             zoom.axvline(tx, color="k", ls=":", lw=0.8)
             zoom.axhline(ty, color="k", ls=":", lw=0.8)
-            zoom.set_xlim(tx - 0.3, tx + 0.3)
-            zoom.set_ylim(*((ty - 0.5, ty + 0.5) if classes else (ty - 4, ty + 4)))
-            zoom.tick_params(labelsize=6)
+            # the inset shows the true row only (cylinders), so it takes in that row's particles
+            near = ~fresh & ((np.abs(y - ty) < 0.5) if classes else True)
+            zoom.set_xlim(*_zoom_limits(x[near], tx, 0.05))
+            zoom.set_ylim(*((ty - 0.45, ty + 0.45) if classes else _zoom_limits(y[~fresh], ty, 1)))
+            zoom.xaxis.set_major_locator(MaxNLocator(3))
+            if classes:  # one jittered row: its number is the only tick that means anything
+                zoom.set_yticks([ty], [f"{ty:.0f}"])
+            else:
+                zoom.yaxis.set_major_locator(MaxNLocator(3))
+            zoom.tick_params(labelsize=6.5, pad=1.5)
             zoom.set_facecolor("#f4f4f4")
+            zoom.set_title("zoom (mm" + (")" if classes else ", deg)"), fontsize=7, pad=2)
         title = "prior" if i == 0 else f"after tap {i}, resampling and the move"
         counts = f"{(~fresh).sum()} particles" + (f", {fresh.sum()} respawned" if i else "")
         ax.set_title(f"({'abcdef'[i]}) {title}\n{counts}", fontsize=10)
         ax.grid(alpha=0.3)
     for ax in axes[1]:
-        ax.set_xlabel("position (mm)")
+        ax.set_xlabel(f"{where_name} (mm)")
     for ax in axes[:, 0]:
-        ax.set_ylabel("cylinder (rows jittered)" if classes else "edge angle (deg)")
-        ax.set_yticks(range(1, 6) if classes else range(0, 361, 60))
+        if classes:
+            ax.set_ylabel("cylinder, diameter (mm)\n(rows jittered)")
+            labels = [f"{k + 1}: {d:g}" for k, d in enumerate(CYLINDER_DIAMETERS)]
+            ax.set_yticks(range(1, 6), labels)
+        else:
+            ax.set_ylabel("edge angle (deg)")
+            ax.set_yticks(range(0, 361, 60))
     fig.suptitle(
-        f"Particle distributions per step, as in figure {figure} (simulated TacTip; insets: "
-        f"±0.3 mm and {'±0.5 of a row' if classes else '±4 degrees'} around the true state)"
+        f"Particle distributions per step, as in figure {figure} (simulated TacTip; "
+        "each inset zooms on the resampled particles round the true state)"
     )
     fig.tight_layout()
     style.legend_below(fig)
@@ -316,11 +362,18 @@ def plot_accuracy(name: str, per_tap: dict[str, dict[str, list[float]]], path: P
 
 
 def redraw(out: Path) -> None:
-    """Redraw the accuracy figures from ``summary.json`` (the particle figures need a rerun)."""
+    """Redraw the figures from ``summary.json`` and the particles' ``.npz`` files."""
     summary = json.loads((out / "summary.json").read_text())
     for name in SETUPS:
         plot_accuracy(name, summary[name]["per_tap"], out / f"accuracy_{name}.png")
         print(f"redrew {out / f'accuracy_{name}.png'}")
+    for figure in ("B.2", "B.4"):
+        particles = out / f"particles_{figure.replace('.', '').lower()}"
+        if particles.with_suffix(".npz").is_file():
+            plot_particles(particles.with_suffix(".npz"), particles.with_suffix(".png"), figure)
+            print(f"redrew {particles.with_suffix('.png')}")
+        else:
+            print(f"{particles.with_suffix('.npz')} is missing: rerun to redraw figure {figure}")
 
 
 def markdown(rows: list[dict]) -> str:
@@ -390,9 +443,9 @@ def run_task(
     table, figure = ("B2", "B.2") if name == "curvature" else ("B3", "B.4")
     rows, snapshots, truths = table_episode(task, agent, focal, live, start)
     write_csv(out / f"table_{table.lower()}.csv", rows, ("step",))
-    plot_particles(
-        task, snapshots, truths, out / f"particles_{figure.replace('.', '').lower()}.png", figure
-    )
+    particles = out / f"particles_{figure.replace('.', '').lower()}"
+    save_particles(task, snapshots, truths, particles.with_suffix(".npz"))
+    plot_particles(particles.with_suffix(".npz"), particles.with_suffix(".png"), figure)
     results, timings = compare_filters(task, agent, focal, live, episodes, seed)
     plot_accuracy(
         name, {f"{f}, {w}": r for (w, f), r in results.items()}, out / f"accuracy_{name}.png"
@@ -432,7 +485,7 @@ def main() -> None:
     parser.add_argument(
         "--redraw",
         action="store_true",
-        help="redraw the accuracy figures from --out's summary.json and stop",
+        help="redraw the figures from --out's summary.json and particle files, and stop",
     )
     args = parser.parse_args()
     if args.redraw:
