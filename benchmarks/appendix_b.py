@@ -50,6 +50,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from activetouch.actions import Move
@@ -252,10 +253,10 @@ def _zoom_limits(values: np.ndarray, truth: float, least: float) -> tuple[float,
     return truth - half, truth + half
 
 
-def plot_particles(stored: Path, path: Path, figure: str) -> None:
+def plot_particles(stored: Path, path: Path, figure: str) -> Figure:
     """Particles before the first tap and after each of the next resamplings, with a zoom.
 
-    ``stored`` is the ``.npz`` of :func:`save_particles`.
+    ``stored`` is the ``.npz`` of :func:`save_particles`; returns the (saved and closed) figure.
     """
     data = np.load(stored)
     where_name = str(data["names"][0])
@@ -309,6 +310,7 @@ def plot_particles(stored: Path, path: Path, figure: str) -> None:
     fig.tight_layout()
     style.legend_below(fig)
     style.save(fig, path)
+    return fig
 
 
 def plot_accuracy(name: str, per_tap: dict[str, dict[str, list[float]]], path: Path) -> None:

@@ -245,3 +245,50 @@ def test_redraw_needs_a_figure_kind(tmp_path):
     path.write_text(json.dumps({"grid": [[0, 1], [0, 1]]}))
     with pytest.raises(ValueError, match=r"old\.json.*no known figure kind"):
         plots.redraw(path)
+
+
+def appendix_b():
+    """benchmarks/appendix_b.py as a module (the benchmarks are scripts, not a package)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "appendix_b.py"
+    spec = importlib.util.spec_from_file_location("appendix_b", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("period", [None, 360.0])
+def test_particle_figures_name_their_axes_and_every_marker_kind(tmp_path, monkeypatch, period):
+    b = appendix_b()
+    # the figure is checked as drawn; writing the large PNG (seconds under load) adds nothing
+    monkeypatch.setattr(b.style, "save", lambda fig, path: path)
+    rng = np.random.default_rng(0)
+    task = SimpleNamespace(where_name="position", what_name="what", what_period=period)
+    classes = period is None
+    snapshots, truths = [], []
+    for i, n in enumerate((400, 30, 30)):
+        what = rng.integers(0, 5, n).astype(float) if classes else rng.uniform(0, 360, n)
+        states = {"position": rng.uniform(-40, 0, n) / (1 + 20 * i), "what": what}
+        snapshots.append((states, np.arange(n) < (3 if i else 0)))
+        truths.append({"position": -0.5, "what": 2.0})
+    stored = tmp_path / "particles.npz"
+    b.save_particles(task, snapshots, truths, stored)
+    fig = b.plot_particles(stored, tmp_path / "particles.png", "B.2")
+    panels = [ax for ax in fig.axes if ax.get_title().startswith("(")]
+    assert [ax.get_title().split(")")[0] for ax in panels] == ["(a", "(b", "(c"]
+    assert {ax.get_xlabel() for ax in fig.axes[3:6]} == {"position (mm)"}
+    assert (
+        panels[0]
+        .get_ylabel()
+        .startswith("cylinder, diameter (mm)" if classes else "edge angle (deg)")
+    )
+    texts = {t.get_text() for leg in fig.legends for t in leg.get_texts()}
+    assert texts == {
+        "sampled particle",
+        "resampled and moved particle",
+        "respawned particle",
+        "true state",
+    }
+    assert not [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
