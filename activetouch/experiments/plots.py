@@ -148,16 +148,35 @@ def _draw_run_boxes(data: Data):
         ax.set_xticks(range(1, len(labels) + 1), labels, rotation=30, ha="right", fontsize=8)
         ax.set_xlim(0.4, len(labels) + 0.6)
         ax.set_ylabel(style.axis_label(name))
+        shown = list(np.concatenate(cols))
         if optimum is not None:
             ref = optimum["value"] if name == "return" else optimum["theta"][j]
             ax.axhline(ref, color="green", lw=1.5, label="brute-force optimum")
+            shown.append(ref)
             if name == "return":
                 ax.axhline(ref - 0.05 * abs(ref), color="green", lw=1, ls="--", label="within 5%")
+                shown.append(ref - 0.05 * abs(ref))
+        _readable_limits(ax, np.asarray(shown))
     if data.get("title"):
         fig.suptitle(data["title"])
     fig.tight_layout()
     style.legend_below(fig)
     return fig
+
+
+def _readable_limits(ax, shown: np.ndarray) -> None:
+    """At least 0.1 (or 10% of the values' size) of y range round values that nearly coincide.
+
+    One run, or runs that agree, would otherwise be drawn on an axis a few
+    millionths wide, with ticks like -0.000134 that suggest a spread there is not.
+    """
+    if shown.size == 0:
+        return
+    half = 0.05 * max(1.0, float(np.max(np.abs(shown))))
+    if np.ptp(shown) < 2 * half:
+        centre = (shown.min() + shown.max()) / 2
+        ax.set_ylim(centre - 1.5 * half, centre + 1.5 * half)
+    ax.ticklabel_format(axis="y", useOffset=False)
 
 
 def surface(

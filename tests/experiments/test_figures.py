@@ -193,6 +193,9 @@ def test_one_run_per_optimiser_shows_its_points_and_labels(tmp_path):
     for ax in fig.axes:
         (point,) = [line for line in ax.get_lines() if line.get_label() == "run"]
         assert len(point.get_ydata()) == 1
+        # one run is not drawn on an axis a few millionths wide
+        low, high = ax.get_ylim()
+        assert high - low >= 0.1 and low < point.get_ydata()[0] < high
     assert {"run", "brute-force optimum", "within 5%"} <= legend_texts(fig)
     assert_every_marker_kind_in_a_legend(fig)
 
