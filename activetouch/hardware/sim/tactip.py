@@ -11,7 +11,6 @@ from numpy.typing import ArrayLike
 from activetouch.hardware.robot import Robot, as_pose
 from activetouch.hardware.sensor import TactileSensor, pressed_pose
 from activetouch.hardware.sim.scene import Surface
-from activetouch.threads import limited_threads
 
 
 @dataclass(frozen=True)
@@ -279,6 +278,10 @@ class SimulatedTacTip(TactileSensor):
         (by 1 ulp), and the datasets collected from them, the models trained
         on those and the results would depend on the thread setting.
         """
+        # imported here: activetouch.threads imports multiprocessing, which loads socket,
+        # and importing a task (which imports this module) must not (tests/test_imports.py)
+        from activetouch.threads import limited_threads
+
         with limited_threads(1):
             d_uv = delta @ self._response
         # the camera turns with the tip, so sensor-frame displacements map straight to pixels
