@@ -182,5 +182,10 @@ class ContourEnv(gym.Env):
         if self._state is None:
             raise RuntimeError("reset the environment before rendering")
         return belief_image(
-            self._filter.belief, self._state, self.view.world.true_state, "position", "angle"
+            self._filter.belief,
+            self._state,
+            self.view.world.true_state,
+            "position",
+            "angle",
+            what_label="angle (deg)",
         )

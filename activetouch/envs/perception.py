@@ -221,6 +221,12 @@ class PerceptionEnv(gym.Env):
         if self._state is None:
             raise RuntimeError("reset the environment before rendering")
         view = self.view
+        unit = "class index" if view.what_period is None else "deg"
         return belief_image(
-            self.estimator.belief, self._state, self._truth, view.where.name, view.what.name
+            self.estimator.belief,
+            self._state,
+            self._truth,
+            view.where.name,
+            view.what.name,
+            what_label=f"{view.what.name} ({unit})",
         )

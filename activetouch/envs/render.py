@@ -19,6 +19,7 @@ def belief_image(
     what: str,
     size: tuple[float, float] = (6.4, 3.2),
     dpi: int = 80,
+    what_label: str | None = None,
 ) -> np.ndarray:
     """The belief over (where, what) and the agent state, drawn with matplotlib's Agg canvas.
 
@@ -40,6 +41,9 @@ def belief_image(
         Figure size, inches.
     dpi : int
         Resolution, dots per inch.
+    what_label : str, optional
+        The "what" axis label with its unit (default: ``what``), e.g.
+        ``"angle (deg)"`` or ``"object (class index)"``.
 
     Returns
     -------
@@ -62,13 +66,19 @@ def belief_image(
         fig.colorbar(image, ax=left, label="probability")
         left.plot(truth[where], truth[what], "r+", markersize=12, label="true state")
         left.legend(loc="upper right", fontsize="small")
-        left.set(xlabel=f"{where} (mm)", ylabel=what, title=f"belief after {state.step} taps")
+        left.set(
+            xlabel=f"{where} (mm)",
+            ylabel=what_label or what,
+            title=f"belief after {state.step} taps",
+        )
     else:
         left.bar(range(len(state.variables)), [state.probability[v] for v in state.variables])
         left.set_xticks(range(len(state.variables)), state.variables)
         left.set(ylim=(0, 1), ylabel="P(MAP estimate)", title=f"agent state, {state.step} taps")
     p = state.probability[what]
     right.bar([0], [p], color="tab:orange")
-    right.set(ylim=(0, 1), xticks=[], title=f"P({what} = {state.estimate[what]:g})")
+    right.set(
+        ylim=(0, 1), xticks=[], ylabel="probability", title=f"P({what} = {state.estimate[what]:g})"
+    )
     canvas.draw()
     return np.asarray(canvas.buffer_rgba())[..., :3].copy()
