@@ -42,6 +42,16 @@ class GaussianMeanLikelihood(ObservationModel):
         In squared observation units.
         """
 
+    def observation_noise(self, observation: Any) -> tuple[np.ndarray, np.ndarray]:
+        """The modelled values of one observation and their noise variance, shapes (D,), (D,).
+
+        By default the whole observation and :attr:`noise_variance`; a model
+        whose noise depends on the observation itself overrides this (see
+        :class:`~activetouch.estimators.tap_noise.TapNoiseLikelihood`).
+        """
+        z = check_observation(observation).reshape(-1)
+        return z, np.broadcast_to(np.asarray(self.noise_variance, dtype=float), z.shape)
+
     def log_likelihood(self, observation: Any, states: Any = None) -> np.ndarray:
         """Gaussian log density of ``observation`` under each state, shape ``(n,)``."""
         if not isinstance(states, Mapping):

@@ -68,21 +68,20 @@ class MarginalGridLikelihood(ObservationModel):
             for a, c, d in zip(self.axes, centres, deltas, strict=True)
         }
         self._mean = model.mean_observation(states).reshape(self.n_states, self.samples, -1)
-        var = np.broadcast_to(np.asarray(model.noise_variance, float), self._mean.shape[-1:])
-        self._inv = 1.0 / var
-        self._norm = -0.5 * float(np.sum(np.log(2 * np.pi * var)))
 
     def log_likelihood(self, observation: Any, states: Any = None) -> np.ndarray:
         """Log of each cell's mean likelihood of one observation, shape (cells,)."""
-        z = check_observation(observation).reshape(-1)
+        # the model says which values it predicts and how noisy they are (maybe per tap)
+        z, var = self.model.observation_noise(check_observation(observation))
         if z.size != self._mean.shape[-1]:
             raise ValueError(
                 f"observation has {z.size} values; the model has {self._mean.shape[-1]}"
             )
-        sq = np.einsum("csd,d->cs", (self._mean - z) ** 2, self._inv)
+        sq = np.einsum("csd,d->cs", (self._mean - z) ** 2, 1.0 / var)
         from scipy.special import logsumexp  # on use: importing it loads socket (via pydoc)
 
-        ll = logsumexp(-0.5 * sq, axis=1) - np.log(self.samples) + self._norm
+        norm = -0.5 * float(np.sum(np.log(2 * np.pi * var)))
+        ll = logsumexp(-0.5 * sq, axis=1) - np.log(self.samples) + norm
         return ll if states is None else ll[np.asarray(states, dtype=np.intp)]
 
     def log_likelihood_table(self, observations: ArrayLike) -> np.ndarray:

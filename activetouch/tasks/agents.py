@@ -197,7 +197,9 @@ def _training_set(task: FocalPerceptionTask) -> tuple[dict[str, np.ndarray], np.
         task.where_name: train.label(task.where_name).astype(float),
         task.what_name: train.label(task.what_name).astype(float),
     }
-    return states, task.features(train)
+    # a task whose taps carry values the model does not predict (EdgeTask's predicted depth)
+    # names the ones it does
+    return states, getattr(task, "modelled_features", task.features)(train)
 
 
 def train_likelihood(

@@ -14,9 +14,12 @@ from activetouch.beliefs import GridAxis, GridBelief
 from activetouch.data import TapDataset
 from activetouch.datasets.pose_error import angle_class, angle_difference, random_split
 from activetouch.estimators import HistogramFilter, StateEstimator
+from activetouch.estimators.gaussian_mean import GaussianMeanLikelihood
 from activetouch.estimators.grid_marginal import MarginalGridLikelihood
+from activetouch.estimators.particle import ParticleFilter
+from activetouch.estimators.tap_noise import BinnedNoise, TapNoiseLikelihood
 from activetouch.policies import ActiveFocal
-from activetouch.tasks.agents import NeuralConfig, ParticleAgent
+from activetouch.tasks.agents import NeuralConfig, ParticleAgent, motion_model, state_space
 from activetouch.tasks.datasets import TaskData
 from activetouch.tasks.episode import Episode, run_episode
 from activetouch.tasks.perception import Surface
@@ -39,10 +42,17 @@ class EdgeTask(Task):
 
     The training recording fits the tap features (by default a learned
     :class:`~activetouch.datasets.embedding.PoseEmbedding` of the matched pin
-    displacements) and a neural observation model of them (appendix B:
+    displacements, which predicts the position, the angle and the tap
+    depth) and a neural observation model of them (appendix B:
     :func:`~activetouch.tasks.agents.train_likelihood` over angle x
-    position, the depth left to the noise); the test recording is replayed
-    by a :class:`~activetouch.tasks.pose_replay.PoseReplayWorld`. The
+    position). The depth is a nuisance the model does not predict: each
+    tap's noise is read from its predicted depth and position
+    (:class:`~activetouch.estimators.tap_noise.TapNoiseLikelihood`, with a
+    :class:`~activetouch.estimators.tap_noise.BinnedNoise` fitted on the
+    training taps' cross-fitted embeddings), so that a shallow tap, or one
+    where the sensor barely touches the edge, weighs less. The test
+    recording is replayed by a
+    :class:`~activetouch.tasks.pose_replay.PoseReplayWorld`. The
     estimator is a histogram filter over position cells x 36 angle classes
     of 10 degrees (each class's likelihood the mean over angles inside it,
     :class:`~activetouch.estimators.grid_marginal.MarginalGridLikelihood`),
@@ -61,6 +71,18 @@ class EdgeTask(Task):
         The tap features (fitted on ``train``).
     where, what : str
         The labels of the position across the edge (mm) and the edge angle (degrees).
+    depth : str, optional
+        The nuisance label the default embedding also predicts (the tap
+        depth); ``None``: it predicts position and angle only.
+    model_dims : int, optional
+        The leading feature values the observation model predicts; the rest
+        are auxiliary. By default 3 for the default embedding (position,
+        sine, cosine; the predicted depth after them), else all.
+    noise : mapping of int to int, optional
+        Bins per feature value that set each tap's noise: ``{3: 5, 0: 6}``
+        (the default with a depth) is five bins of the predicted depth by six
+        of the predicted position; ``{}`` (the default otherwise) is the
+        model's isotropic held-out noise for every tap.
     spacing : float
         Width of the filter's position cells, mm.
     threshold_bounds, focal_bounds : (float, float)
@@ -71,6 +93,9 @@ class EdgeTask(Task):
         ``callable(task) -> StateEstimator`` for any other.
     replay_k : int
         A tap is drawn from the ``k`` recordings nearest the pose.
+    replay_fresh : bool
+        A recording answers at most once per episode (see
+        :class:`~activetouch.tasks.pose_replay.PoseReplayWorld`).
     where_scale, what_scale : float
         Pose distance of the replay: ``where_scale`` mm counts as ``what_scale`` degrees.
     sub_angles : int
@@ -96,14 +121,18 @@ class EdgeTask(Task):
         features: TapFeatures | None = None,
         where: str = "pose_2",
         what: str = "pose_6",
+        depth: str | None = "pose_3",
+        model_dims: int | None = None,
+        noise: Mapping[int, int] | None = None,
         spacing: float = 0.5,
         threshold_bounds: tuple[float, float] = (0.3, 0.999),
         focal_bounds: tuple[float, float] | None = None,
         max_steps: int = 10,
         estimator: EstimatorSpec = "histogram",
-        replay_k: int = 2,
+        replay_k: int = 1,
+        replay_fresh: bool = True,
         where_scale: float = 1.0,
-        what_scale: float = 5.0,
+        what_scale: float = 2.0,
         sub_angles: int = 5,
         training: NeuralConfig | None = None,
         cache: str | os.PathLike | None = None,
@@ -122,11 +151,24 @@ class EdgeTask(Task):
         from activetouch.datasets.embedding import PoseEmbedding
         from activetouch.datasets.features import PinDisplacements
 
+        own = features is None
+        labels = (where, what) + ((depth,) if depth else ())
         self.feature_map = features or PoseEmbedding(
-            PinDisplacements(), (where, what), {what: 360.0}, cache=cache
+            PinDisplacements(), labels, {what: 360.0}, cache=cache
         )
         self._features = {"train": self.feature_map.fit_transform(train)}
         self._features["test"] = self.feature_map.transform(test)
+        width = self._features["train"].shape[1]
+        if model_dims is None:
+            model_dims = 3 if own else width
+        if noise is None:
+            noise = {width - 1: 5, 0: 6} if own and depth else {}
+        if not 1 <= int(model_dims) <= width or any(not 0 <= i < width for i in noise):
+            raise ValueError(
+                f"model_dims ({model_dims}) and the noise's values ({sorted(noise)}) must lie "
+                f"within the {width} feature values"
+            )
+        self.model_dims = int(model_dims)
         self.data = TaskData(
             self._relabelled(train, where, what), None, self._relabelled(test, where, what)
         )
@@ -150,9 +192,25 @@ class EdgeTask(Task):
         )
         self.model = self._neural.likelihood(self)
         """The neural observation model (angle, position) -> features, trained on ``train``."""
+        self.particle_model: GaussianMeanLikelihood = self.model
+        """The particle filter's model of a whole tap: the model's held-out noise for every tap.
+
+        Each tap's own noise makes deep taps' likelihoods sharper than 500
+        particles resolve (split seed 0, 3 taps: 84.5% class exact, 99.0%
+        within one, against 86.5% and 100% with the held-out noise).
+        """
+        if self.model_dims < width:  # the auxiliary values are ignored
+            var = np.broadcast_to(self.model.noise_variance, (self.model_dims,))
+            self.particle_model = TapNoiseLikelihood(
+                self.model, BinnedNoise((), (), var), self.model_dims
+            )
+        self.tap_model: GaussianMeanLikelihood = self.particle_model
+        """The histogram filter's model of a whole tap: with each tap's own noise if ``noise``."""
+        if noise:
+            self.tap_model = TapNoiseLikelihood(self.model, self._fit_noise(noise), self.model_dims)
         offsets = 10.0 * ((np.arange(int(sub_angles)) + 0.5) / int(sub_angles) - 0.5)
         self.grid_model = MarginalGridLikelihood(
-            self.model, (self.where_axis, self.what_axis), {"angle": offsets}
+            self.tap_model, (self.where_axis, self.what_axis), {"angle": offsets}
         )
         self.world = PoseReplayWorld(
             self.data.test.label("position"),
@@ -163,6 +221,7 @@ class EdgeTask(Task):
             where_scale,
             what_scale,
             replay_k,
+            fresh=replay_fresh,
         )
         self.table = self.grid_model.log_likelihood_table(self._features["test"])
         self.observation_model = TabulatedLikelihood(self.grid_model, self.table)
@@ -173,9 +232,32 @@ class EdgeTask(Task):
                 (task.where_axis, task.what_axis), task.observation_model
             )
         elif estimator == "particle":
-            self.agent = self._neural
+            self.agent = self._particle_filter
         elif callable(estimator):
             self.agent = estimator
+
+    def _fit_noise(self, bins: Mapping[int, int]) -> BinnedNoise:
+        """Each tap's noise from its feature values ``bins`` selects, fitted on the training taps.
+
+        The residuals are the training taps' cross-fitted features less the
+        model's mean at their recorded poses.
+        """
+        train = self.data.train
+        states = {"position": train.label("position"), "angle": train.label("angle")}
+        residuals = self.modelled_features(train) - self.model.mean_observation(states)
+        return BinnedNoise.fit(self._features["train"], residuals, list(bins), list(bins.values()))
+
+    def _particle_filter(self, task: EdgeTask) -> ParticleFilter:
+        """Appendix B's particle filter over (position, angle) on the taps' modelled values."""
+        agent = self._neural
+        return ParticleFilter(
+            state_space(task),
+            task.particle_model,
+            motion_model(task),
+            n_particles=agent.n_particles,
+            respawn=agent.respawn,
+            initial_particles=agent.initial_particles,
+        )
 
     @staticmethod
     def _relabelled(rec: BristolRecording, where: str, what: str) -> TapDataset:
@@ -189,6 +271,10 @@ class EdgeTask(Task):
             if dataset is getattr(self.data, part):
                 return self._features[part]
         raise ValueError("EdgeTask.features knows the task's own training and test taps only")
+
+    def modelled_features(self, dataset: TapDataset) -> np.ndarray:
+        """The feature values the observation model predicts (the first ``model_dims``)."""
+        return self.features(dataset)[:, : self.model_dims]
 
     def config(self) -> dict:
         """The task's identity: class, cost, estimator, limits, bounds, taps and features."""

@@ -20,7 +20,12 @@ class PoseReplayWorld(World):
     over the recorded range, the angle over the period); a move shifts the
     position (clipped to the recorded range) and the answer to a tap is a
     recording near the state in scaled pose space: the nearest, or one of
-    the ``k`` nearest drawn uniformly. Distances are ``|Δx| / where_scale``
+    the ``k`` nearest drawn uniformly. With ``fresh``, a recording answers
+    at most once per episode: a tap is drawn among the ``k`` nearest
+    recordings the episode has not seen yet, as a real sensor never gives
+    the same frame twice (replaying one recording again would tell the
+    filter nothing new while it counts as a second, independent tap).
+    Distances are ``|Δx| / where_scale``
     and, for the angle, the chord ``period / π · sin(|Δθ| / 2 · 2π / period)
     / what_scale`` (the circular distance for small differences). Nuisance
     variables (the tap depth) are left as they were recorded.
@@ -40,6 +45,8 @@ class PoseReplayWorld(World):
         Recordings a tap is drawn from (1: always the nearest).
     period : float
         Period of the angle, degrees.
+    fresh : bool
+        Never answer twice with one recording in an episode.
 
     Examples
     --------
@@ -62,6 +69,7 @@ class PoseReplayWorld(World):
         what_scale: float = 10.0,
         k: int = 1,
         period: float = 360.0,
+        fresh: bool = False,
     ) -> None:
         self.where = np.asarray(where, dtype=float).reshape(-1)
         self.what = np.asarray(what, dtype=float).reshape(-1)
@@ -75,13 +83,14 @@ class PoseReplayWorld(World):
             raise ValueError(f"k must be between 1 and the {n} recordings, got {k}")
         self.where_name, self.what_name = where_name, what_name
         self.where_scale, self.what_scale = float(where_scale), float(what_scale)
-        self.k, self.period = int(k), float(period)
+        self.k, self.period, self.fresh = int(k), float(period), bool(fresh)
         self.range = (float(self.where.min()), float(self.where.max()))
         from scipy.spatial import cKDTree  # here: importing scipy.spatial loads socket
 
         self._tree = cKDTree(self._embed(self.where, self.what))
         self._rng: np.random.Generator | None = None
         self._x = self._angle = 0.0
+        self._used: set[int] = set()
 
     def _embed(self, x: np.ndarray, angle: np.ndarray) -> np.ndarray:
         r = self.period / (2 * np.pi) / self.what_scale
@@ -97,20 +106,30 @@ class PoseReplayWorld(World):
         return np.asarray(idx).reshape(-1, k)
 
     def tap_at(self, x: float, angle: float, rng: np.random.Generator) -> ReplayTap:
-        """A recording near ``(x mm, angle degrees)``, drawn among the ``k`` nearest."""
-        idx = self.nearest(x, angle)[0]
+        """A recording near ``(x mm, angle degrees)``, drawn among the ``k`` nearest (unused)."""
+        if self.fresh:
+            if len(self._used) + self.k > self.where.size:
+                raise RuntimeError(
+                    f"the episode has used {len(self._used)} of the {self.where.size} recordings"
+                )
+            idx = self.nearest(x, angle, self.k + len(self._used))[0]
+            idx = idx[~np.isin(idx, list(self._used))][: self.k]
+        else:
+            idx = self.nearest(x, angle)[0]
         i = int(idx[rng.integers(idx.size)]) if idx.size > 1 else int(idx[0])
+        if self.fresh:
+            self._used.add(i)
         return ReplayTap(self.features[i], i)
 
     def reset(self, rng: np.random.Generator) -> ReplayTap:
-        self._rng = rng
+        self._rng, self._used = rng, set()
         self._x = float(rng.uniform(*self.range))
         self._angle = float(rng.uniform(-self.period / 2, self.period / 2))
         return self.tap_at(self._x, self._angle, rng)
 
     def set_state(self, state: Mapping[str, float], rng: np.random.Generator) -> ReplayTap:
         """Put the sensor at a given state (``{where: mm, what: degrees}``) and tap."""
-        self._rng = rng
+        self._rng, self._used = rng, set()
         self._x = float(np.clip(state[self.where_name], *self.range))
         self._angle = float(state[self.what_name])
         return self.tap_at(self._x, self._angle, rng)
