@@ -15,6 +15,7 @@ Usage: ``python benchmarks/real_tactip_episodes.py [--seed 0] [--figures DIR] [-
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import time
@@ -26,7 +27,7 @@ import numpy as np
 
 from activetouch.datasets import read_bristol
 from activetouch.datasets.bristol import read_targets
-from activetouch.datasets.pose_error import pose_scores, random_split
+from activetouch.datasets.pose_error import angle_class, angle_difference, pose_scores, random_split
 from activetouch.search import Bounds, make_optimiser, optimise
 from activetouch.tasks.edge import EdgeTask
 
@@ -37,10 +38,18 @@ FOLDER = SHARED / "data" / "real-tactip" / "edge_2d" / "tap_train"
 
 
 def tap_curve(out: dict[str, np.ndarray]) -> list[dict[str, float]]:
-    """Scores after each tap from :meth:`EdgeTask.per_tap`'s errors."""
+    """Scores after each tap from :meth:`EdgeTask.per_tap`'s errors.
+
+    ``replay_ceiling`` is the class exact of the circular mean of the
+    answering recordings' own angles so far: what a perfect estimator of
+    the recordings would score against the requested angle.
+    """
     rows = []
+    truth = out["true_angle"][:, 0]
     for t in range(out["angle_error"].shape[1]):
         k = out["class_offset"][:, t]
+        phi = np.radians(truth[:, None] + out["replay_offset"][:, : t + 1])
+        seen = np.degrees(np.arctan2(np.sin(phi).mean(1), np.cos(phi).mean(1)))
         rows.append(
             {
                 "taps": t + 1,
@@ -48,15 +57,25 @@ def tap_curve(out: dict[str, np.ndarray]) -> list[dict[str, float]]:
                 "angle_mae": float(np.abs(out["angle_error"][:, t]).mean()),
                 "class_exact": float(np.mean(k == 0)),
                 "class_within_one": float(np.mean(np.abs(k) <= 1)),
+                "replay_ceiling": float(np.mean(angle_class(seen) == angle_class(truth))),
             }
         )
     return rows
 
 
+def by_bins(values: np.ndarray, error: np.ndarray, edges: list[float]) -> list[dict]:
+    """Mean absolute ``error`` of the taps whose ``values`` fall between consecutive ``edges``."""
+    return [
+        {"from": lo, "to": hi, "mae": float(np.abs(error[(values >= lo) & (values < hi)]).mean())}
+        for lo, hi in itertools.pairwise(edges)
+    ]
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0, help="split seed")
-    parser.add_argument("--episodes", type=int, default=200, help="episodes per curve")
+    parser.add_argument("--episodes", type=int, default=1000, help="histogram episodes per curve")
+    parser.add_argument("--particle-episodes", type=int, default=200, help="particle episodes")
     parser.add_argument("--trials", type=int, default=30, help="BO trials")
     parser.add_argument("--figures", type=Path, default=None, help="write figures here")
     parser.add_argument("--json", type=Path, default=None, help="write the numbers here")
@@ -79,21 +98,37 @@ def main(argv=None) -> None:
     tasks = {
         "histogram": EdgeTask(train, test),
         "particle": EdgeTask(train, test, estimator="particle"),
+        # the replay of the first version: the 2 nearest in 1 mm = 5 degrees, repeats allowed
+        "histogram_old_replay": EdgeTask(
+            train, test, replay_k=2, what_scale=5.0, replay_fresh=False
+        ),
+        # the observation model of the first version: every tap has the held-out noise
+        "histogram_isotropic": EdgeTask(train, test, noise={}),
     }
     print(f"split seed {args.seed}: tasks built in {time.perf_counter() - t0:.0f} s", flush=True)
     focal = [0.99, 0.0]  # per-tap curves: tap at the edge's centre line, never stop early
     for name, task in tasks.items():
-        count = None if name == "histogram" else args.episodes
+        count = args.particle_episodes if name == "particle" else None
         s = task.single_tap(count)
         results[f"single_{name}"] = pose_scores(
             s["position"], s["angle"], truth[0][:count], truth[1][:count]
         )
-        n = args.episodes if name == "histogram" else args.episodes // 2
-        curve = tap_curve(task.per_tap(focal, n, np.random.default_rng(args.seed + 100)))
+        if name == "histogram":
+            error = angle_difference(s["angle"], truth[1])
+            results["single_by_depth"] = by_bins(
+                test.label("pose_3"), error, [3, 3.5, 4, 4.5, 5.01]
+            )
+            results["single_by_position"] = by_bins(truth[0], error, [-6, -4, -2, 0, 2, 4, 6.01])
+        n = args.particle_episodes if name == "particle" else args.episodes
+        taps = None if name in ("histogram", "particle") else 3  # the ablations: 3 taps
+        out = task.per_tap(focal, n, np.random.default_rng(args.seed + 100), taps=taps)
+        curve = tap_curve(out)
         results[f"curve_{name}"] = curve
         print(name, "single tap", results[f"single_{name}"], flush=True)
         for row in curve:
             print(f"  {name} after {row['taps']} taps: {row}", flush=True)
+    for key in ("single_by_depth", "single_by_position"):
+        print(key, results[key])
     task = tasks["histogram"]
     bounds = Bounds(*task.param_bounds)
     res = optimise(task, make_optimiser("bayes-ei", bounds, rng=args.seed, n_init=10),
@@ -210,6 +245,10 @@ def draw_figures(rec, task: EdgeTask, results: dict, folder: Path) -> None:
         ax[1].plot(taps, [100 * r["class_exact"] for r in c], style, label=f"{name}: exact")
         ax[1].plot(taps, [100 * r["class_within_one"] for r in c], style, alpha=0.5,
                    label=f"{name}: within one")  # fmt: skip
+    c = results["curve_histogram"]
+    ax[1].plot(taps, [100 * r["replay_ceiling"] for r in c], ":", color="black",
+               label="replay ceiling (answering\nrecordings' own angles)")  # fmt: skip
+    ax[1].axhline(85, color="tab:red", lw=0.8, ls="--", label="issue 15: 85% exact at 3 taps")
     ax[0].axhline(results["knn_pins_angle_mae"], color="gray", ls=":", label="5-NN on pins, 1 tap")
     ax[0].set_xlabel("taps")
     ax[0].set_ylabel("angle MAE (deg)")

@@ -94,8 +94,8 @@ class EdgeTask(Task):
     replay_k : int
         A tap is drawn from the ``k`` recordings nearest the pose.
     replay_fresh : bool
-        A recording answers at most once per episode (see
-        :class:`~activetouch.tasks.pose_replay.PoseReplayWorld`).
+        Answer with the least used of the ``k`` nearest in the episode, not
+        a random one (see :class:`~activetouch.tasks.pose_replay.PoseReplayWorld`).
     where_scale, what_scale : float
         Pose distance of the replay: ``where_scale`` mm counts as ``what_scale`` degrees.
     sub_angles : int
@@ -129,7 +129,7 @@ class EdgeTask(Task):
         focal_bounds: tuple[float, float] | None = None,
         max_steps: int = 10,
         estimator: EstimatorSpec = "histogram",
-        replay_k: int = 1,
+        replay_k: int = 3,
         replay_fresh: bool = True,
         where_scale: float = 1.0,
         what_scale: float = 2.0,
@@ -393,12 +393,15 @@ class EdgeTask(Task):
         The policy moves to its focal point after every tap (its threshold is
         ignored). Returns arrays of shape (episodes, taps): ``position_error``
         (mm), ``angle_error`` (degrees, signed), ``class_offset`` (estimated
-        minus true class, in -18..17) and the estimates' ``map_class_offset``
-        of the estimator's own summary.
+        minus true class, in -18..17), the estimates' ``map_class_offset``
+        of the estimator's own summary, the ``true_angle`` (degrees) and
+        ``replay_offset``: the recorded angle of the tap that answered minus
+        the true angle (degrees), the replay's own mismatch.
         """
         taps = self.max_steps if taps is None else int(taps)
         policy = self.policy(theta)
-        out = {k: np.empty((episodes, taps)) for k in ("position_error", "angle_error")}
+        keys = ("position_error", "angle_error", "true_angle", "replay_offset")
+        out = {k: np.empty((episodes, taps)) for k in keys}
         out["class_offset"] = np.empty((episodes, taps), dtype=int)
         out["map_class_offset"] = np.empty((episodes, taps), dtype=int)
         for e in range(episodes):
@@ -412,6 +415,9 @@ class EdgeTask(Task):
                 summary = f.summary().estimate
                 out["position_error"][e, t] = pos - truth["position"]
                 out["angle_error"][e, t] = angle_difference(ang, truth["angle"])
+                out["true_angle"][e, t] = truth["angle"]
+                recorded = self.world.what[z.index]
+                out["replay_offset"][e, t] = angle_difference(recorded, truth["angle"])
                 for key, a in (("class_offset", ang), ("map_class_offset", summary["angle"])):
                     k = (angle_class(a) - angle_class(truth["angle"])) % 36
                     out[key][e, t] = (k + 18) % 36 - 18

@@ -20,12 +20,13 @@ class PoseReplayWorld(World):
     over the recorded range, the angle over the period); a move shifts the
     position (clipped to the recorded range) and the answer to a tap is a
     recording near the state in scaled pose space: the nearest, or one of
-    the ``k`` nearest drawn uniformly. With ``fresh``, a recording answers
-    at most once per episode: a tap is drawn among the ``k`` nearest
-    recordings the episode has not seen yet, as a real sensor never gives
-    the same frame twice (replaying one recording again would tell the
-    filter nothing new while it counts as a second, independent tap).
-    Distances are ``|Δx| / where_scale``
+    the ``k`` nearest drawn uniformly. With ``fresh``, the answer is the
+    one among the ``k`` nearest that the episode has used least (the
+    nearest among equals): taps repeated at one pose get ``k`` different
+    recordings before any comes again, as a real sensor never gives the same
+    frame twice (one recording replayed again tells the filter nothing new
+    while it counts as another independent tap), and never one further than
+    the ``k``-th nearest. Distances are ``|Δx| / where_scale``
     and, for the angle, the chord ``period / π · sin(|Δθ| / 2 · 2π / period)
     / what_scale`` (the circular distance for small differences). Nuisance
     variables (the tap depth) are left as they were recorded.
@@ -46,7 +47,7 @@ class PoseReplayWorld(World):
     period : float
         Period of the angle, degrees.
     fresh : bool
-        Never answer twice with one recording in an episode.
+        Answer with the least used of the ``k`` nearest, not a random one.
 
     Examples
     --------
@@ -90,7 +91,7 @@ class PoseReplayWorld(World):
         self._tree = cKDTree(self._embed(self.where, self.what))
         self._rng: np.random.Generator | None = None
         self._x = self._angle = 0.0
-        self._used: set[int] = set()
+        self._used: dict[int, int] = {}  # recording -> taps it answered this episode
 
     def _embed(self, x: np.ndarray, angle: np.ndarray) -> np.ndarray:
         r = self.period / (2 * np.pi) / self.what_scale
@@ -106,30 +107,25 @@ class PoseReplayWorld(World):
         return np.asarray(idx).reshape(-1, k)
 
     def tap_at(self, x: float, angle: float, rng: np.random.Generator) -> ReplayTap:
-        """A recording near ``(x mm, angle degrees)``, drawn among the ``k`` nearest (unused)."""
+        """A recording near ``(x mm, angle degrees)``: one of the ``k`` nearest."""
+        idx = self.nearest(x, angle)[0]
         if self.fresh:
-            if len(self._used) + self.k > self.where.size:
-                raise RuntimeError(
-                    f"the episode has used {len(self._used)} of the {self.where.size} recordings"
-                )
-            idx = self.nearest(x, angle, self.k + len(self._used))[0]
-            idx = idx[~np.isin(idx, list(self._used))][: self.k]
+            uses = np.array([self._used.get(int(j), 0) for j in idx])
+            i = int(idx[np.argmin(uses)])  # the least used, nearest first among equals
+            self._used[i] = self._used.get(i, 0) + 1
         else:
-            idx = self.nearest(x, angle)[0]
-        i = int(idx[rng.integers(idx.size)]) if idx.size > 1 else int(idx[0])
-        if self.fresh:
-            self._used.add(i)
+            i = int(idx[rng.integers(idx.size)]) if idx.size > 1 else int(idx[0])
         return ReplayTap(self.features[i], i)
 
     def reset(self, rng: np.random.Generator) -> ReplayTap:
-        self._rng, self._used = rng, set()
+        self._rng, self._used = rng, {}
         self._x = float(rng.uniform(*self.range))
         self._angle = float(rng.uniform(-self.period / 2, self.period / 2))
         return self.tap_at(self._x, self._angle, rng)
 
     def set_state(self, state: Mapping[str, float], rng: np.random.Generator) -> ReplayTap:
         """Put the sensor at a given state (``{where: mm, what: degrees}``) and tap."""
-        self._rng, self._used = rng, set()
+        self._rng, self._used = rng, {}
         self._x = float(np.clip(state[self.where_name], *self.range))
         self._angle = float(state[self.what_name])
         return self.tap_at(self._x, self._angle, rng)

@@ -8,6 +8,7 @@ import pytest
 from activetouch.datasets import PinDisplacements
 from activetouch.datasets.embedding import PoseEmbedding
 from activetouch.datasets.pose_error import pose_scores
+from activetouch.estimators.tap_noise import TapNoiseLikelihood
 from activetouch.experiments import TaskSpec, make_task
 from activetouch.tasks.agents import NeuralConfig
 from activetouch.tasks.edge import EdgeTask
@@ -24,8 +25,8 @@ def _embedding(cache, epochs=30):
 @pytest.fixture(scope="module")
 def sim_task(sim_edge, tmp_path_factory):
     cache = tmp_path_factory.mktemp("edge-cache")
-    return make_task("edge", folder=sim_edge, seed=0, cache=cache, training=FAST,
-                     features=_embedding(cache))  # fmt: skip
+    # the defaults: an embedding of position, angle and depth, each tap's noise from the last two
+    return make_task("edge", folder=sim_edge, seed=0, cache=cache, training=FAST)
 
 
 def test_another_tactip_refits_without_code_changes(sim_task):
@@ -33,6 +34,8 @@ def test_another_tactip_refits_without_code_changes(sim_task):
     task = sim_task
     test = task.recordings[1]
     assert task.recordings[0].layout.n_pins == 91 and len(test) == 80
+    assert task.features(task.data.test).shape == (80, 4) and task.model_dims == 3
+    assert isinstance(task.tap_model, TapNoiseLikelihood)
     s = task.single_tap()
     scores = pose_scores(s["position"], s["angle"], test.label("pose_2"), test.label("pose_6"))
     chance = pose_scores(np.zeros(len(test)), np.zeros(len(test)), test.label("pose_2"),
@@ -102,7 +105,7 @@ def test_real_taps_acceptance(real_task_seed1):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="3-tap class exact measured 80-82% (seed 0), 81% (seed 1): short of 85%")
 def test_real_taps_three_taps_class_exact(real_task_seed1):
-    out = real_task_seed1.per_tap([0.99, 0.0], 200, np.random.default_rng(0), taps=3)
+    """Issue 15's 85%: measured 87.2% on split seed 1 (89.0% on seed 0, 89.7% on seed 2)."""
+    out = real_task_seed1.per_tap([0.99, 0.0], 1000, np.random.default_rng(101), taps=3)
     assert np.mean(out["class_offset"][:, 2] == 0) >= 0.85

@@ -57,3 +57,14 @@ def test_bad_inputs():
         PoseReplayWorld([0.0], [0.0], np.zeros((1, 1)), k=2)
     with pytest.raises(RuntimeError, match="reset"):
         _world().act(Move({"position": 1.0}))
+
+
+def test_fresh_replay_answers_with_the_least_used_of_the_k_nearest():
+    w = _world(fresh=True, k=3)
+    rng = np.random.default_rng(0)
+    first = w.set_state({"position": 0.0, "angle": 0.0}, rng).index
+    # tapping the same pose again: the 3 nearest recordings in turn, nearest first, then again
+    seen = [first] + [w.act(Move({"position": 0.0})).index for _ in range(5)]
+    assert seen == w.nearest(0.0, 0.0, k=3)[0].tolist() * 2
+    # a new episode starts counting afresh
+    assert w.set_state({"position": 0.0, "angle": 0.0}, rng).index == first
