@@ -254,8 +254,10 @@ def draw_figures(rec, task: EdgeTask, results: dict, folder: Path) -> None:
     ax[0].set_ylabel("angle MAE (deg)")
     ax[1].set_xlabel("taps")
     ax[1].set_ylabel("10-degree class right (%)")
+    ax[0].legend(fontsize=7)
+    ax[1].set_ylim(50, 101)  # room for the legend below the curves
+    ax[1].legend(fontsize=6.5, loc="lower right", ncol=2)
     for a in ax:
-        a.legend(fontsize=7)
         a.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(folder / "per_tap.png", dpi=110)

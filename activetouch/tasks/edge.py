@@ -247,7 +247,7 @@ class EdgeTask(Task):
         residuals = self.modelled_features(train) - self.model.mean_observation(states)
         return BinnedNoise.fit(self._features["train"], residuals, list(bins), list(bins.values()))
 
-    def _particle_filter(self, task: EdgeTask) -> ParticleFilter:
+    def _particle_filter(self, task: Any) -> ParticleFilter:  # Any: as the histogram agent's
         """Appendix B's particle filter over (position, angle) on the taps' modelled values."""
         agent = self._neural
         return ParticleFilter(

@@ -27,7 +27,7 @@ SIM_GEOMETRY = TacTipGeometry(
 )
 
 
-@pytest.fixture
+@pytest.fixture(scope="module")  # module-scoped tasks are built on it
 def real_edge():
     if not REAL_EDGE.is_dir():
         pytest.skip(
