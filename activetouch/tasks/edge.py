@@ -169,6 +169,8 @@ class EdgeTask(Task):
                 f"within the {width} feature values"
             )
         self.model_dims = int(model_dims)
+        self.noise = dict(noise)
+        """Bins per feature value that set each tap's noise (``{}``: none)."""
         self.data = TaskData(
             self._relabelled(train, where, what), None, self._relabelled(test, where, what)
         )
@@ -196,8 +198,7 @@ class EdgeTask(Task):
         """The particle filter's model of a whole tap: the model's held-out noise for every tap.
 
         Each tap's own noise makes deep taps' likelihoods sharper than 500
-        particles resolve (split seed 0, 3 taps: 84.5% class exact, 99.0%
-        within one, against 86.5% and 100% with the held-out noise).
+        particles resolve (measured in docs/results.md, "A real TacTip").
         """
         if self.model_dims < width:  # the auxiliary values are ignored
             var = np.broadcast_to(self.model.noise_variance, (self.model_dims,))
@@ -277,7 +278,7 @@ class EdgeTask(Task):
         return self.features(dataset)[:, : self.model_dims]
 
     def config(self) -> dict:
-        """The task's identity: class, cost, estimator, limits, bounds, taps and features."""
+        """The task's identity: cost, estimator, limits, bounds, taps, features, noise, replay."""
         lo, hi = self.param_bounds
         name = self._estimator_spec if isinstance(self._estimator_spec, str) else "callable"
         return {
@@ -288,7 +289,11 @@ class EdgeTask(Task):
             "bounds": [lo.tolist(), hi.tolist()],
             "taps": [len(r) for r in self.recordings],
             "features": type(self.feature_map).__name__,
-        }
+            "model_dims": self.model_dims,
+            "noise": [[int(i), int(b)] for i, b in self.noise.items()],
+            "replay": {"k": self.world.k, "fresh": self.world.fresh,
+                       "where_scale": self.world.where_scale, "what_scale": self.world.what_scale},
+        }  # fmt: skip
 
     def __repr__(self) -> str:
         lo, hi = self.param_bounds
