@@ -63,6 +63,28 @@ def tap_curve(out: dict[str, np.ndarray]) -> list[dict[str, float]]:
     return rows
 
 
+def calibration(task: EdgeTask) -> dict[str, list[float]]:
+    """Held-out squared residuals over the variance each tap is given (1: calibrated).
+
+    Per modelled value for the per-tap noise and the isotropic one, and for
+    the shallowest and the deepest third of the taps by predicted depth.
+    """
+    test = task.data.test
+    z = task.features(test)
+    states = {"position": test.label("position"), "angle": test.label("angle")}
+    r2 = (task.modelled_features(test) - task.model.mean_observation(states)) ** 2
+    per_tap = r2 / task.tap_model.noise(z)
+    isotropic = r2 / np.asarray(task.model.noise_variance)
+    depth = z[:, -1]
+    thirds = (depth < np.quantile(depth, 1 / 3), depth > np.quantile(depth, 2 / 3))
+    return {
+        "per_tap": per_tap.mean(0).tolist(),
+        "isotropic": isotropic.mean(0).tolist(),
+        "per_tap_shallow_deep": [float(per_tap[m].mean()) for m in thirds],
+        "isotropic_shallow_deep": [float(isotropic[m].mean()) for m in thirds],
+    }
+
+
 def by_bins(values: np.ndarray, error: np.ndarray, edges: list[float]) -> list[dict]:
     """Mean absolute ``error`` of the taps whose ``values`` fall between consecutive ``edges``."""
     return [
@@ -127,7 +149,8 @@ def main(argv=None) -> None:
         print(name, "single tap", results[f"single_{name}"], flush=True)
         for row in curve:
             print(f"  {name} after {row['taps']} taps: {row}", flush=True)
-    for key in ("single_by_depth", "single_by_position"):
+    results["calibration"] = calibration(tasks["histogram"])
+    for key in ("single_by_depth", "single_by_position", "calibration"):
         print(key, results[key])
     task = tasks["histogram"]
     bounds = Bounds(*task.param_bounds)
