@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from bristol_sets import POSES, REAL_ROWS, SIM_GEOMETRY, write_bristol
 
 from activetouch.data import DatasetError
 from activetouch.datasets import bristol, read_bristol
-from conftest import POSES, REAL_ROWS, SIM_GEOMETRY, write_bristol
 
 
 def _frames(n):

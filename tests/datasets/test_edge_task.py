@@ -4,6 +4,7 @@ import pickle
 
 import numpy as np
 import pytest
+from bristol_sets import REAL_ROWS
 
 from activetouch.datasets import PinDisplacements
 from activetouch.datasets.embedding import PoseEmbedding
@@ -12,7 +13,6 @@ from activetouch.estimators.tap_noise import TapNoiseLikelihood
 from activetouch.experiments import TaskSpec, make_task
 from activetouch.tasks.agents import NeuralConfig
 from activetouch.tasks.edge import EdgeTask
-from conftest import REAL_ROWS
 
 FAST = NeuralConfig(hidden_sizes=(16,), max_iterations=300)
 

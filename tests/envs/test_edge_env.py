@@ -7,6 +7,7 @@ session's dataset cache processes the frames once.
 
 import numpy as np
 import pytest
+from driving import drive
 
 gym = pytest.importorskip("gymnasium")
 
@@ -60,7 +61,7 @@ def test_decisions_are_scored_by_angle_class(edge_env):
     assert not correct(5.0, {"angle": 10.1})
 
 
-def test_episode_return_equals_the_edge_tasks_for_the_active_focal_decisions(edge_env, drive):
+def test_episode_return_equals_the_edge_tasks_for_the_active_focal_decisions(edge_env):
     env = edge_env.unwrapped
     task = env.view.task
     lo, hi = task.param_bounds

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from driving import drive
 
 gym = pytest.importorskip("gymnasium")
 
@@ -46,7 +47,7 @@ def test_registered_environments_pass_gymnasiums_checker(env_id, curvature, orie
 
 
 @pytest.mark.parametrize("name", ["curvature", "orientation"])
-def test_episode_return_equals_the_tasks_for_the_active_focal_decisions(name, request, drive):
+def test_episode_return_equals_the_tasks_for_the_active_focal_decisions(name, request):
     task = request.getfixturevalue(name)
     env = PerceptionEnv(task)
     lo, hi = task.param_bounds
@@ -148,7 +149,7 @@ def test_features_observation_is_the_tap(curvature):
     assert np.array_equal(first[0], obs)
 
 
-def test_a_users_estimator_drives_the_same_environment(curvature, drive):
+def test_a_users_estimator_drives_the_same_environment(curvature):
     built = []
 
     def my_filter(task):

@@ -1,9 +1,11 @@
-"""Shared helpers of the environment tests."""
+"""Running an environment with a decision maker's actions (shared by the environment tests).
 
-import pytest
+A plain module with a unique name: a second ``conftest.py`` beside another
+directory's would clash with it in pytest's default import mode.
+"""
 
 
-def _drive(env, policy, seed):
+def drive(env, policy, seed):
     """One episode of ``env`` with a decision maker's actions; (rewards, last info)."""
     env.reset(seed=seed)
     rewards = []
@@ -14,9 +16,3 @@ def _drive(env, policy, seed):
         assert not truncated
         if terminated:
             return rewards, info
-
-
-@pytest.fixture
-def drive():
-    """``drive(env, policy, seed)``: run one episode with a decision maker's actions."""
-    return _drive
