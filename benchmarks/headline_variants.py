@@ -32,72 +32,88 @@ import numpy as np
 from activetouch.experiments import TaskSpec
 from activetouch.experiments.brute_force import grid_returns
 from activetouch.search import BayesOpt, Bounds
+from activetouch.search.acquisition import (
+    UCB,
+    Acquisition,
+    AcquisitionContext,
+    BoTorchAcquisition,
+    Exploit,
+)
+from activetouch.search.acquisition_optimiser import OptimizeAcqf
+from activetouch.search.surrogate import GPSurrogate, Surrogate
 
 OPTIMUM = -0.2132
+
+
+class ExploitSchedule(Acquisition):
+    """UCB, except on some steps, which propose the incumbent (the posterior-mean maximiser)."""
+
+    def __init__(self, every: int | None = None, last: int | None = None, trials: int = 100):
+        self.ucb, self.every, self.last, self.trials = UCB(), every, last, trials
+
+    def build(self, model, context: AcquisitionContext):
+        return self.ucb.build(model, context)
+
+    def closed_form(self, posterior, context: AcquisitionContext):
+        return self.ucb.closed_form(posterior, context)
+
+    def for_step(self, n_observations: int, n_init: int) -> Acquisition:
+        k = n_observations - n_init
+        if (self.every and k % self.every == self.every - 1) or (
+            self.last and n_observations >= self.trials - self.last
+        ):
+            return Exploit()
+        return self
+
+
+class ClippedReturns(Surrogate):
+    """A surrogate fitted to returns clipped from below, at a level or at a quantile."""
+
+    def __init__(self, level: float | None = None, quantile: float | None = None):
+        self.inner, self.level, self.quantile = GPSurrogate(), level, quantile
+
+    def fit(self, train_x, train_y, hyperparameters, refit):
+        level = self.level
+        if level is None:
+            level = float(np.quantile(train_y.numpy(), self.quantile))
+        return self.inner.fit(train_x, train_y.clamp_min(level), hyperparameters, refit)
+
+    def hyperparameters(self, model):
+        return self.inner.hyperparameters(model)
+
+
+def noisy_expected_improvement(model, context: AcquisitionContext):
+    # Picheny et al. (2013), whom the dissertation cites for noisy BO: an improvement
+    # criterion that integrates over the noisy incumbent instead of plugging it in
+    from botorch.acquisition import qLogNoisyExpectedImprovement
+
+    return qLogNoisyExpectedImprovement(model, X_baseline=model.train_inputs[0])
+
+
+# each variant is BO-UCB with one part of BayesOpt configured differently
 VARIANTS = {
     "ucb": {},
-    "exploit every 2nd trial": {"exploit_every": 2},
-    "exploit every 3rd trial": {"exploit_every": 3},
-    "exploit the last 32 trials": {"exploit_last": 32},
-    "model sees max(return, -1.5)": {"clip": -1.5},
-    "model sees returns clipped at their 20% quantile": {"clip_quantile": 0.2},
-    "every fit from the priors (no warm start)": {"cold": True},
+    "exploit every 2nd trial": {"acquisition": ExploitSchedule(every=2)},
+    "exploit every 3rd trial": {"acquisition": ExploitSchedule(every=3)},
+    "exploit the last 32 trials": {"acquisition": ExploitSchedule(last=32)},
+    "model sees max(return, -1.5)": {"surrogate": ClippedReturns(level=-1.5)},
+    "model sees returns clipped at their 20% quantile": {"surrogate": ClippedReturns(quantile=0.2)},
+    "every fit from the priors (no warm start)": {"surrogate": GPSurrogate(warm_start=False)},
     "the neural-network covariance (kernel='nn')": {"kernel": "nn"},
-    "noisy expected improvement (BoTorch qLogNEI)": {"qnei": True},
+    "noisy expected improvement (BoTorch qLogNEI)": {
+        "acquisition": BoTorchAcquisition(noisy_expected_improvement, name="qLogNEI"),
+        "optimiser": OptimizeAcqf(),
+    },
 }
 
 
-class Variant(BayesOpt):
-    """BO-UCB with one option changed: trial allocation, training data, model or acquisition."""
-
-    def __init__(self, bounds: Bounds, variant: dict, **options) -> None:
-        super().__init__(bounds, acquisition="ucb", **options)
-        self.variant = variant
-
-    def _ask(self) -> np.ndarray:
-        n, v = self.n_observations, self.variant
-        k = n - self.n_init
-        exploit = n >= self.n_init and (
-            ("exploit_every" in v and k % v["exploit_every"] == v["exploit_every"] - 1)
-            or ("exploit_last" in v and n >= 100 - v["exploit_last"])
-        )
-        if exploit:
-            return self.bounds.from_unit(self._incumbent(self._fit())[0])[None, :]
-        return super()._ask()
-
-    def _maximise_acquisition(self, s) -> np.ndarray:
-        if not self.variant.get("qnei"):
-            return super()._maximise_acquisition(s)
-        # Picheny et al. (2013), whom the dissertation cites for noisy BO: an improvement
-        # criterion that integrates over the noisy incumbent instead of plugging it in
-        from botorch.acquisition import qLogNoisyExpectedImprovement
-
-        baseline = s.model.train_inputs[0]
-        return self._optimize_acqf(qLogNoisyExpectedImprovement(s.model, X_baseline=baseline))
-
-    def _fit(self):
-        if self._surrogate is None and self.variant.get("cold"):
-            self._hyper = None
-        if self._surrogate is not None or not {"clip", "clip_quantile"} & set(self.variant):
-            return super()._fit()
-        y = self.y
-        level = self.variant.get("clip")
-        if level is None:
-            level = float(np.quantile(y, self.variant["clip_quantile"]))
-        self.y = np.maximum(y, level)
-        try:
-            return super()._fit()
-        finally:
-            self.y = y
-
-
-def one_run(variant: dict, seed: int) -> tuple[float, np.ndarray, float, float]:
+def one_run(variant: str, seed: int) -> tuple[float, np.ndarray, float, float]:
     import torch
 
     torch.set_num_threads(1)
     task = TaskSpec("curvature", {"c": 0.1}).task
-    kernel = variant.get("kernel", "se")
-    bo = Variant(Bounds(*task.param_bounds), variant, n_init=36, kernel=kernel, rng=seed)
+    options = {"acquisition": "ucb", **VARIANTS[variant]}
+    bo = BayesOpt(Bounds(*task.param_bounds), n_init=36, rng=seed, **options)
     rng = np.random.default_rng(1000 + seed)
     for _ in range(100):
         x = bo.ask()
@@ -109,7 +125,7 @@ def one_run(variant: dict, seed: int) -> tuple[float, np.ndarray, float, float]:
         np.mean((bo.X[:, 0] > 0.28) & (bo.X[:, 0] < 0.48) & (bo.X[:, 1] > -28) & (bo.X[:, 1] < -14))
     )
     # the input lengthscales: the last two before the noise (the nn kernel's bias comes first)
-    return value, np.array(bo._hyper[-3:-1]), plateau, ridge
+    return value, np.array(bo.hyperparameters[-3:-1]), plateau, ridge
 
 
 def main() -> None:
@@ -118,12 +134,12 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--only", help="run the variants whose name contains this text")
     args = parser.parse_args()
-    chosen = {k: v for k, v in VARIANTS.items() if args.only is None or args.only in k}
+    chosen = [k for k in VARIANTS if args.only is None or args.only in k]
     if not chosen:
         parser.error(f"no variant's name contains {args.only!r}")
     with ProcessPoolExecutor(args.workers) as pool:
-        for name, variant in chosen.items():
-            res = list(pool.map(one_run, [variant] * args.runs, range(args.runs)))
+        for name in chosen:
+            res = list(pool.map(one_run, [name] * args.runs, range(args.runs)))
             values = np.array([r[0] for r in res])
             ls = np.array([r[1] for r in res])
             short = OPTIMUM - values

@@ -1,47 +1,67 @@
-"""Bayesian optimisation on a BoTorch/GPyTorch Gaussian-process response surface (3.7.7)."""
+"""Bayesian optimisation on a BoTorch/GPyTorch Gaussian-process response surface (3.7.7).
+
+:class:`BayesOpt` composes three parts, each passed in or named by the
+string options the command line and the registry use: a
+:class:`~activetouch.search.surrogate.Surrogate` (the BoTorch model and its
+fit), an :class:`~activetouch.search.acquisition.Acquisition` (BoTorch's
+acquisition function, with a closed form where one exists) and an
+:class:`~activetouch.search.acquisition_optimiser.AcquisitionOptimiser`
+(DIRECT or ``optimize_acqf``). A posterior evaluator
+(:mod:`activetouch.search.gp_posterior`) gives DIRECT and the incumbent
+search the posterior as NumPy callables.
+"""
 
 from __future__ import annotations
 
 import contextlib
-import math
-import warnings
-from collections.abc import Callable, Iterator
-from typing import Any, ClassVar
+from collections.abc import Iterator
+from typing import ClassVar
 
 import numpy as np
 import torch
-from botorch.acquisition.analytic import (
-    LogExpectedImprovement,
-    LogProbabilityOfImprovement,
-    PosteriorMean,
-    UpperConfidenceBound,
-)
-from botorch.exceptions.warnings import OptimizationWarning
-from botorch.fit import fit_gpytorch_mll
-from botorch.models import SingleTaskGP
-from botorch.models.transforms.outcome import Standardize
-from botorch.models.utils.gpytorch_modules import get_covar_module_with_dim_scaled_prior
-from botorch.optim import optimize_acqf
-from gpytorch.constraints import GreaterThan
-from gpytorch.kernels import Kernel
-from gpytorch.likelihoods import GaussianLikelihood
-from gpytorch.means import ConstantMean, ZeroMean
-from gpytorch.mlls import ExactMarginalLogLikelihood
-from gpytorch.priors import LogNormalPrior
-from scipy.linalg import solve_triangular
-from scipy.optimize import direct, minimize
-from scipy.special import erfcx, log_ndtr, ndtr
+from botorch.acquisition.analytic import PosteriorMean
+from botorch.acquisition.objective import PosteriorTransform
+from botorch.models.model import Model
+from numpy.typing import ArrayLike
 
+from activetouch.search.acquisition import (
+    ACQUISITIONS,
+    UCB,
+    Acquisition,
+    AcquisitionContext,
+    Improvement,
+    acquisition_from_name,
+)
+from activetouch.search.acquisition_optimiser import (
+    AcquisitionOptimiser,
+    Direct,
+    OptimizeAcqf,
+    Proposal,
+)
 from activetouch.search.bounds import Bounds
-from activetouch.search.neural_network_kernel import NeuralNetworkKernel, neural_network_features
+from activetouch.search.gp_posterior import (
+    BoTorchPosterior,
+    ClosedFormPosterior,
+    PosteriorEvaluator,
+    log_expected_improvement,
+)
 from activetouch.search.optimiser import Optimiser, RNGLike, check_int, check_positive
+from activetouch.search.surrogate import KERNELS, MEANS, GPSurrogate, Surrogate
 from activetouch.threads import limited_threads
 
-ACQUISITIONS = ("ucb", "ei", "pi", "gp-ucb")
-_HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
-_HALF_LOG_PI_2 = 0.5 * math.log(math.pi / 2.0)
-# BoTorch's floor on the posterior variance in its analytic acquisitions.
-_MIN_VAR = 1e-12
+__all__ = [
+    "ACQUISITIONS",
+    "EVALUATORS",
+    "BayesOpt",
+    "GPPosterior",
+    "log_expected_improvement",
+    "stratified_design",
+]
+
+#: Posterior evaluators: the closed form where the model has one (``"auto"``), or always BoTorch's.
+EVALUATORS = ("auto", "closed-form", "botorch")
+#: The closed-form posterior under its earlier name.
+GPPosterior = ClosedFormPosterior
 
 
 def stratified_design(n: int, dim: int, rng: np.random.Generator) -> np.ndarray:
@@ -73,189 +93,6 @@ def stratified_design(n: int, dim: int, rng: np.random.Generator) -> np.ndarray:
     return (strata + rng.random((n, dim))) / n
 
 
-def log_expected_improvement(z: np.ndarray) -> np.ndarray:
-    """``log(phi(z) + z Phi(z))``, accurate for very negative ``z`` (as BoTorch's LogEI).
-
-    Examples
-    --------
-    >>> log_expected_improvement(np.array([0.0, -40.0])).round(4).tolist()
-    [-0.9189, -808.2986]
-    """
-    z = np.asarray(z, dtype=float)
-    upper = np.maximum(z, -1.0)
-    log_upper = np.log(np.exp(-0.5 * upper**2 - _HALF_LOG_2PI) + upper * ndtr(upper))
-    lower = np.minimum(z, -1.0)
-    w = np.log(np.abs(lower) * erfcx(-lower / math.sqrt(2.0))) + _HALF_LOG_PI_2
-    log1mexp = np.where(w > -math.log(2.0), np.log(-np.expm1(w)), np.log1p(-np.exp(w)))
-    log_lower = -0.5 * lower**2 - _HALF_LOG_2PI + log1mexp
-    return np.where(z > -1.0, log_upper, log_lower)
-
-
-class GPPosterior:
-    """The fitted GP's posterior in closed form (NumPy), for cheap pointwise evaluation.
-
-    Built from a fitted BoTorch ``SingleTaskGP`` (unit-cube inputs,
-    ``Standardize`` outcome transform, RBF, Matern-5/2 or
-    :class:`~activetouch.search.neural_network_kernel.NeuralNetworkKernel`
-    without an output scale, zero or constant mean), it reproduces the model's latent
-    posterior mean and standard deviation in the original units of the
-    returns, so DIRECT can evaluate the acquisition thousands of times per
-    step without the overhead of a torch call each time.
-    """
-
-    def __init__(self, model: SingleTaskGP, kernel: str) -> None:
-        with torch.no_grad():
-            x = model.train_inputs[0].detach().numpy().astype(float)
-            targets = model.train_targets.detach().numpy().astype(float)
-            ls = model.covar_module.lengthscale.detach().numpy().reshape(-1).astype(float)
-            noise = float(model.likelihood.noise.detach().reshape(-1)[0])
-            mean = model.mean_module
-            self.constant = (
-                float(mean.constant.detach().reshape(-1)[0])
-                if isinstance(mean, ConstantMean)
-                else 0.0
-            )
-            tf = model.outcome_transform
-            self.y_mean = float(tf.means.reshape(-1)[0])
-            self.y_std = float(tf.stdvs.reshape(-1)[0])
-        self.kernel = kernel
-        if kernel == "nn":
-            self._ls = ls
-            self._a = neural_network_features(x, ls)
-            self._n = 1.0 + np.einsum("nd,nd->n", self._a, self._a)
-            _, _, dot, q = self._nn_terms(x)
-            k = np.arcsin(dot / q)
-        else:
-            self._xs = x / ls
-            self._inv_ls = 1.0 / ls
-            diff = self._xs[:, None, :] - self._xs[None, :, :]
-            k = self._kernel(np.sum(diff * diff, axis=-1))[0]
-        k[np.diag_indices_from(k)] += noise
-        chol = _cholesky_with_jitter(k)
-        linv = solve_triangular(chol, np.eye(len(k)), lower=True)
-        self._linv_t = np.ascontiguousarray(linv.T)
-        self._alpha = self._linv_t @ (linv @ (targets - self.constant))
-        self.train_x = x
-
-    def _kernel(self, r2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The kernel ``k`` of squared scaled distances ``r2``, and its slope ``s``.
-
-        ``d k(x, u) / d u = s (x - u) / ls^2``; for Matern-5/2
-        ``s = (5/3)(1 + r) e^-r``, finite at ``r = 0``.
-        """
-        if self.kernel == "se":
-            k = np.exp(-0.5 * r2)
-            return k, k
-        r = np.sqrt(5.0 * r2)
-        e = np.exp(-r)
-        return (1.0 + r + r * r / 3.0) * e, (5.0 / 3.0) * (1.0 + r) * e
-
-    def _cross(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray | float]:
-        """The kernel between points ``u`` (m, d) and the training inputs (m, n), and k(u, u)."""
-        if self.kernel == "nn":
-            _, n_u, dot, q = self._nn_terms(u)
-            return np.arcsin(dot / q), np.arcsin(1.0 - 1.0 / n_u)
-        diff = self._xs[None, :, :] - (u * self._inv_ls)[:, None, :]
-        return self._kernel(np.einsum("mnd,mnd->mn", diff, diff))[0], 1.0
-
-    def mean(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Posterior mean at unit-cube points ``u`` (m, d) and its gradient (m, d), in return units.
-
-        The mean alone costs O(n) per point (the sd costs O(n^2)), and its
-        gradient is analytic, so maximising it (the incumbent) is cheap.
-        """
-        if self.kernel == "nn":
-            return self._nn_mean(u)
-        diff = self._xs[None, :, :] - (u * self._inv_ls)[:, None, :]
-        k, slope = self._kernel(np.sum(diff * diff, axis=-1))
-        mean = self.y_mean + self.y_std * (self.constant + k @ self._alpha)
-        grad = self.y_std * np.einsum("mn,mnd->md", slope * self._alpha, diff) * self._inv_ls
-        return mean, grad
-
-    def _nn_terms(self, u: np.ndarray) -> tuple[np.ndarray, ...]:
-        """The terms of the NN kernel between points ``u`` (m, d) and the training inputs.
-
-        Features ``a(u)`` (m, d + 1), ``n(u) = 1 + |a(u)|^2`` (m,), and the
-        (m, n) dot products ``s = a(u) . a_i`` and norms ``q = sqrt(n(u) n_i)``:
-        ``k = asin(s / q)``.
-        """
-        a = neural_network_features(u, self._ls)
-        n_u = 1.0 + np.einsum("md,md->m", a, a)
-        return a, n_u, a @ self._a.T, np.sqrt(np.outer(n_u, self._n))
-
-    def _nn_mean(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        # k = asin(z), z = s / q, s = a(u).a_i, q = sqrt(n(u) n_i), n(u) = 1 + |a(u)|^2;
-        # dz/du_j = (2 / ell_j) (a_ij - z a(u)_j sqrt(n_i / n(u))) / sqrt(n(u) n_i)
-        a, n_u, s, q = self._nn_terms(u)
-        z = s / q
-        mean = self.y_mean + self.y_std * (self.constant + np.arcsin(z) @ self._alpha)
-        w = self._alpha / (q * np.sqrt(1.0 - z * z))
-        inner = w @ self._a[:, 1:] - (np.sum(w * s, axis=1) / n_u)[:, None] * a[:, 1:]
-        return mean, self.y_std * inner * (2.0 / self._ls[1:])
-
-    def __call__(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Posterior mean and sd at unit-cube points ``u`` (m, d), in return units."""
-        # DIRECT calls this a thousand times per step with one point: few numpy calls each
-        ks, prior = self._cross(u)
-        mean = self.constant + ks @ self._alpha
-        v = ks @ self._linv_t
-        var = np.maximum(prior - np.einsum("mn,mn->m", v, v), 0.0) * self.y_std**2
-        return self.y_mean + self.y_std * mean, np.sqrt(np.maximum(var, _MIN_VAR))
-
-
-def _hyperparameters(model: SingleTaskGP) -> list[float]:
-    """Lengthscales, noise variance and (for a constant mean) the constant of a fitted GP."""
-    with torch.no_grad():
-        values = model.covar_module.lengthscale.reshape(-1).tolist()
-        values.append(float(model.likelihood.noise.reshape(-1)[0]))
-        if isinstance(model.mean_module, ConstantMean):
-            values.append(float(model.mean_module.constant.reshape(-1)[0]))
-    return values
-
-
-def _set_hyperparameters(model: SingleTaskGP, values: list[float], start: bool) -> None:
-    """Set a previous fit's hyperparameters: exactly, or (``start``) as a fit's starting point.
-
-    A starting point keeps the noise off its lower bound, where L-BFGS-B can stall.
-    """
-    dim = model.covar_module.lengthscale.numel()
-    with torch.no_grad():
-        model.covar_module.lengthscale = torch.tensor(values[:dim], dtype=torch.float64)
-        noise = values[dim]
-        if start:
-            lower = model.likelihood.noise_covar.raw_noise_constraint.lower_bound.item()
-            noise = max(noise, 2.0 * lower)
-        model.likelihood.noise = torch.tensor([noise], dtype=torch.float64)
-        if isinstance(model.mean_module, ConstantMean) and len(values) > dim + 1:
-            model.mean_module.constant.fill_(values[dim + 1])
-
-
-_POLISHED_STARTS = 5
-
-
-def _polish_mean(posterior: GPPosterior, start: np.ndarray) -> tuple[np.ndarray, float]:
-    """Local maximum of the posterior mean from ``start`` (unit cube), by L-BFGS-B."""
-
-    def neg(v: np.ndarray) -> tuple[float, np.ndarray]:
-        mean, grad = posterior.mean(v[None, :])
-        return -float(mean[0]), -grad[0]
-
-    box = [(0.0, 1.0)] * start.size
-    res = minimize(neg, start, jac=True, method="L-BFGS-B", bounds=box)
-    x = np.clip(res.x, 0.0, 1.0)
-    return x, float(posterior.mean(x[None, :])[0][0])
-
-
-def _cholesky_with_jitter(k: np.ndarray) -> np.ndarray:
-    jitter = 0.0
-    for _ in range(6):
-        try:
-            return np.linalg.cholesky(k + jitter * np.eye(len(k)))
-        except np.linalg.LinAlgError:
-            jitter = 1e-8 if jitter == 0.0 else jitter * 10.0
-    raise np.linalg.LinAlgError("GP covariance matrix is not positive definite")
-
-
 @contextlib.contextmanager
 def _torch_context(threads: int | None, seed: int) -> Iterator[None]:
     """Seeded torch randomness and thread limits (torch and BLAS), all restored afterwards."""
@@ -265,12 +102,12 @@ def _torch_context(threads: int | None, seed: int) -> Iterator[None]:
             yield
 
 
-class _Surrogate:
-    """A GP fitted to the data of one step, with its incumbent (posterior-mean argmax)."""
+class FittedSurrogate:
+    """One step's fitted model, its posterior evaluator and (once found) its incumbent."""
 
-    def __init__(self, model: SingleTaskGP, kernel: str) -> None:
+    def __init__(self, model: Model, posterior: PosteriorEvaluator) -> None:
         self.model = model
-        self.posterior = GPPosterior(model, kernel)
+        self.posterior = posterior
         self.incumbent: tuple[np.ndarray, float] | None = None
 
 
@@ -373,19 +210,27 @@ class BayesOpt(Optimiser):
     """
 
     requires_ask: ClassVar[bool] = False
-    _state_attrs: ClassVar[tuple[str, ...]] = ("X", "y", "design", "_seed", "_hyper", "_hyper_n")
+    _state_attrs: ClassVar[tuple[str, ...]] = (
+        "X",
+        "y",
+        "design",
+        "_seed",
+        "_hyper",
+        "_hyper_n",
+        "outcomes",
+    )
 
     def __init__(
         self,
         bounds: Bounds,
-        acquisition: str = "ei",
+        acquisition: str | Acquisition = "ei",
         xi: float = 0.01,
         kappa: float = 2.0,
         delta: float = 0.1,
         nu: float = 1.0,
         n_init: int = 36,
         init: str = "stratified",
-        optimiser: str = "direct",
+        optimiser: str | AcquisitionOptimiser = "direct",
         kernel: str = "se",
         mean: str = "zero",
         maxfun: int | None = None,
@@ -394,14 +239,27 @@ class BayesOpt(Optimiser):
         torch_threads: int | None = 1,
         min_noise: float = 1e-6,
         mll_ftol: float = 1e-6,
+        surrogate: Surrogate | None = None,
+        objective: PosteriorTransform | None = None,
+        n_outputs: int = 1,
+        evaluator: str = "auto",
         rng: RNGLike = None,
     ) -> None:
         super().__init__(bounds, rng)
-        _choose(acquisition, ACQUISITIONS, "acquisition")
+        if isinstance(acquisition, str):
+            _choose(acquisition, ACQUISITIONS, "acquisition")
+        elif not isinstance(acquisition, Acquisition):
+            raise TypeError(f"acquisition must be a name or an Acquisition, got {acquisition!r}")
         _choose(init, ("stratified", "uniform"), "init")
-        _choose(optimiser, ("direct", "botorch"), "optimiser")
-        _choose(kernel, ("se", "matern52", "nn"), "kernel")
-        _choose(mean, ("zero", "constant"), "mean")
+        if isinstance(optimiser, str):
+            _choose(optimiser, ("direct", "botorch"), "optimiser")
+        elif not isinstance(optimiser, AcquisitionOptimiser):
+            raise TypeError(
+                f"optimiser must be a name or an AcquisitionOptimiser, got {optimiser!r}"
+            )
+        _choose(kernel, KERNELS, "kernel")
+        _choose(mean, MEANS, "mean")
+        _choose(evaluator, EVALUATORS, "evaluator")
         xi = float(xi)
         if not (np.isfinite(xi) and xi >= 0):
             raise ValueError(f"xi must be a non-negative number, got {xi}")
@@ -414,14 +272,20 @@ class BayesOpt(Optimiser):
         maxfun = check_int(500 * self.dim if maxfun is None else maxfun, "maxfun", 10)
         if torch_threads is not None:
             torch_threads = check_int(torch_threads, "torch_threads", 1)
-        self.acquisition = acquisition
+        self.n_outputs = check_int(n_outputs, "n_outputs", 1)
+        if self.n_outputs > 1 and objective is None:
+            raise ValueError(
+                f"n_outputs={self.n_outputs} needs an objective (a BoTorch PosteriorTransform, "
+                "e.g. ScalarizedPosteriorTransform) that makes the outputs one return"
+            )
+        if objective is not None and not isinstance(objective, PosteriorTransform):
+            raise TypeError(f"objective must be a BoTorch PosteriorTransform, got {objective!r}")
         self.xi = xi
         self.kappa = check_positive(kappa, "kappa")
         self.delta = delta
         self.nu = check_positive(nu, "nu")
         self.n_init = n_init
         self.init = init
-        self.optimiser = optimiser
         self.kernel = kernel
         self.mean = mean
         self.maxfun = maxfun
@@ -430,15 +294,38 @@ class BayesOpt(Optimiser):
         self.torch_threads = torch_threads
         self.min_noise = check_positive(min_noise, "min_noise")
         self.mll_ftol = check_positive(mll_ftol, "mll_ftol")
+        self.objective = objective
+        self.evaluator = evaluator
+        self.acquisition = acquisition if isinstance(acquisition, str) else "custom"
+        self.acquisition_part: Acquisition = (
+            acquisition_from_name(acquisition, xi=xi, kappa=self.kappa, delta=delta, nu=self.nu)
+            if isinstance(acquisition, str)
+            else acquisition
+        )
+        self.optimiser = optimiser if isinstance(optimiser, str) else "custom"
+        self.acquisition_optimiser: AcquisitionOptimiser = (
+            (Direct(maxfun) if optimiser == "direct" else OptimizeAcqf(num_restarts, raw_samples))
+            if isinstance(optimiser, str)
+            else optimiser
+        )
+        self.surrogate: Surrogate = (
+            GPSurrogate(kernel, mean, min_noise=self.min_noise, mll_ftol=self.mll_ftol)
+            if surrogate is None
+            else surrogate
+        )
         self.options.update(
-            acquisition=acquisition,
+            acquisition=acquisition
+            if isinstance(acquisition, str)
+            else self.acquisition_part.options,
             xi=xi,
             kappa=self.kappa,
             delta=delta,
             nu=self.nu,
             n_init=self.n_init,
             init=init,
-            optimiser=optimiser,
+            optimiser=optimiser
+            if isinstance(optimiser, str)
+            else self.acquisition_optimiser.options,
             kernel=kernel,
             mean=mean,
             maxfun=self.maxfun,
@@ -447,6 +334,14 @@ class BayesOpt(Optimiser):
             min_noise=self.min_noise,
             mll_ftol=self.mll_ftol,
         )
+        # the parts beyond the string options are recorded only when used, so that the
+        # configuration (and the trial logs written with it) of a plain BayesOpt stays as it was
+        if surrogate is not None:
+            self.options["surrogate"] = surrogate.options
+        if objective is not None:
+            self.options.update(objective=repr(objective), n_outputs=self.n_outputs)
+        if evaluator != "auto":
+            self.options["evaluator"] = evaluator
         unit = (
             stratified_design(self.n_init, self.dim, self.rng)
             if init == "stratified"
@@ -455,6 +350,9 @@ class BayesOpt(Optimiser):
         self.design = bounds.from_unit(unit)
         self.X = np.empty((0, self.dim))
         self.y = np.empty(0)
+        self.outcomes: np.ndarray | None = (
+            np.empty((0, self.n_outputs)) if self.n_outputs > 1 else None
+        )
         self._seed = int(self.rng.integers(2**62))
         # the last fit's hyperparameters (lengthscales, noise, mean): the next fit starts
         # there, so a step's marginal-likelihood fit takes a few L-BFGS iterations, not dozens
@@ -462,28 +360,61 @@ class BayesOpt(Optimiser):
         # how many observations _hyper was fitted to: a resumed run that refitted the same
         # data from its own optimum would move it (the fit's tolerance is loose) and diverge
         self._hyper_n = 0
-        self._surrogate: _Surrogate | None = None
+        self._surrogate: FittedSurrogate | None = None
 
     @property
     def n_observations(self) -> int:
         """Number of (theta, return) pairs told so far."""
         return int(self.y.size)
 
+    @property
+    def hyperparameters(self) -> list[float] | None:
+        """The last fit's hyperparameters, as the surrogate lists them (None before a fit)."""
+        return None if self._hyper is None else list(self._hyper)
+
     def beta(self) -> float:
         """The ``beta = kappa^2`` of BoTorch's UCB for the next proposal (GP-UCB schedule)."""
-        if self.acquisition == "gp-ucb":
-            t = self.n_observations + 1
-            tau = 2.0 * math.log(t ** (self.dim / 2.0 + 2.0) * math.pi**2 / (3.0 * self.delta))
-            return self.nu * tau
+        acq = self.acquisition_part
+        if isinstance(acq, UCB):
+            return acq.beta(self.n_observations, self.dim)
         return self.kappa**2
+
+    def tell(
+        self, thetas: ArrayLike, returns: ArrayLike, outcomes: ArrayLike | None = None
+    ) -> None:
+        """Report returns (n,) and, for a multi-output surrogate, the outcomes (n, m) behind them.
+
+        The return is what :meth:`recommend` maximises before the model
+        exists; the surrogate is fitted to the outcomes, and the
+        ``objective`` maps its outputs to the return.
+        """
+        if self.n_outputs > 1:
+            if outcomes is None:
+                raise ValueError(f"this BayesOpt models {self.n_outputs} outcomes: pass outcomes=")
+            out = np.asarray(outcomes, dtype=float)
+            n = np.asarray(thetas).shape[0] if np.ndim(thetas) == 2 else -1
+            if out.shape != (n, self.n_outputs) or not np.all(np.isfinite(out)):
+                raise ValueError(
+                    f"outcomes must be finite with shape ({n}, {self.n_outputs}), got {out.shape}"
+                )
+            super().tell(thetas, returns)
+            assert self.outcomes is not None
+            self.outcomes = np.vstack([self.outcomes, out])
+            return
+        if outcomes is not None:
+            raise ValueError("outcomes are for a multi-output surrogate (n_outputs > 1)")
+        super().tell(thetas, returns)
 
     def _ask(self) -> np.ndarray:
         if self.n_observations < self.n_init:
             # Indexed by the data, so asking again before telling repeats the point.
             return self.design[self.n_observations][None, :]
         surrogate = self._fit()
+        acquisition = self.acquisition_part.for_step(self.n_observations, self.n_init)
+        if acquisition.exploit:
+            return self.bounds.from_unit(self._incumbent(surrogate)[0])[None, :]
         with self._torch():
-            u = self._maximise_acquisition(surrogate)
+            u = self.acquisition_optimiser.maximise(self._proposal(surrogate, acquisition))
         return self.bounds.from_unit(u)[None, :]
 
     def _tell(self, thetas: np.ndarray, returns: np.ndarray) -> None:
@@ -513,159 +444,88 @@ class BayesOpt(Optimiser):
         key = np.random.SeedSequence(self._seed, spawn_key=(self.n_observations,))
         return _torch_context(self.torch_threads, int(key.generate_state(1)[0]))
 
-    def _fit(self) -> _Surrogate:
+    def _fit(self) -> FittedSurrogate:
         if self._surrogate is not None:
             return self._surrogate
         train_x = torch.tensor(self.bounds.to_unit(self.X), dtype=torch.float64)
-        train_y = torch.tensor(self.y, dtype=torch.float64)[:, None]
+        y = self.y[:, None] if self.outcomes is None else self.outcomes
+        train_y = torch.tensor(y, dtype=torch.float64)
+        n = self.n_observations
+        refit = self._hyper is None or self.surrogate.needs_fit(n, self._hyper_n)
         with self._torch():
-            model = SingleTaskGP(
-                train_x,
-                train_y,
-                covar_module=self._covariance(),
-                mean_module=ZeroMean() if self.mean == "zero" else ConstantMean(),
-                likelihood=GaussianLikelihood(
-                    noise_prior=LogNormalPrior(loc=-4.0, scale=1.0),
-                    noise_constraint=GreaterThan(
-                        self.min_noise, transform=None, initial_value=math.exp(-5.0)
-                    ),
-                ),
-                outcome_transform=Standardize(m=1),
-            )
-            refit = self._hyper is None or self._hyper_n != self.n_observations
-            if self._hyper is not None:
-                _set_hyperparameters(model, self._hyper, start=refit)
-            if refit:
-                mll = ExactMarginalLogLikelihood(model.likelihood, model)
-                with warnings.catch_warnings():
-                    # A failed fit is retried from the priors by BoTorch; its warning is noise.
-                    warnings.simplefilter("ignore", OptimizationWarning)
-                    fit_gpytorch_mll(mll, optimizer_kwargs={"options": {"ftol": self.mll_ftol}})
-                # The surrogate is the model of the hyperparameters the state records, as a
-                # resumed run rebuilds it: the nn kernel's softplus lengthscale does not
-                # round-trip exactly through its value (1 ulp), which would move the proposals.
-                _set_hyperparameters(model, _hyperparameters(model), start=False)
-            model.eval()
-        self._hyper = _hyperparameters(model)
-        self._hyper_n = self.n_observations
-        self._surrogate = _Surrogate(model, self.kernel)
+            model = self.surrogate.fit(train_x, train_y, self._hyper, refit)
+        self._hyper = self.surrogate.hyperparameters(model)
+        if refit:
+            self._hyper_n = n
+        self._surrogate = FittedSurrogate(model, self._evaluator(model))
         return self._surrogate
 
-    def _covariance(self) -> Kernel:
-        if self.kernel == "nn":
-            return NeuralNetworkKernel(self.dim, lengthscale_prior=LogNormalPrior(-1.0, 1.5))
-        return get_covar_module_with_dim_scaled_prior(self.dim, use_rbf_kernel=self.kernel == "se")
+    def _evaluator(self, model: Model) -> PosteriorEvaluator:
+        closed = self.objective is None and ClosedFormPosterior.supports(model)
+        if self.evaluator == "closed-form" and not closed:
+            raise ValueError(
+                f"evaluator='closed-form' has no closed form for {type(model).__name__} "
+                f"({type(getattr(model, 'covar_module', None)).__name__}, "
+                f"{model.num_outputs} output(s)); use evaluator='auto' or 'botorch'"
+            )
+        if closed and self.evaluator != "botorch":
+            return ClosedFormPosterior(model)
+        return BoTorchPosterior(model, self.objective, y_std=float(np.std(self.y, ddof=1)))
 
-    def _incumbent(self, s: _Surrogate) -> tuple[np.ndarray, float]:
+    def _incumbent(self, s: FittedSurrogate) -> tuple[np.ndarray, float]:
         """Argmax of the posterior mean over the domain (unit cube), and its value.
 
-        The posterior mean is a weighted sum of kernels centred on the data,
-        so its maximum lies near the data: L-BFGS-B, on the mean alone and
-        its analytic gradient (:meth:`GPPosterior.mean`), polishes the best
-        few data points (with ``optimiser="botorch"``, ``optimize_acqf`` on
-        BoTorch's ``PosteriorMean``). This is the incumbent of PI and EI and
-        the recommendation, computed after every trial, so it must be cheap.
+        This is the incumbent of PI and EI and the recommendation, computed
+        after every trial, so it must be cheap: see
+        :meth:`AcquisitionOptimiser.maximise_mean
+        <activetouch.search.acquisition_optimiser.AcquisitionOptimiser.maximise_mean>`.
         """
         if s.incumbent is None:
-            train_x = s.posterior.train_x
-            train_mean = s.posterior.mean(train_x)[0]
-            best = int(np.argmax(train_mean))
-            u, value = train_x[best].copy(), float(train_mean[best])
-            if self.optimiser == "direct":
-                starts = train_x[np.argsort(train_mean)[::-1][:_POLISHED_STARTS]]
-                for start in starts:
-                    x, v = _polish_mean(s.posterior, start)
-                    if v > value:
-                        u, value = x, v
-            else:
-                with self._torch():
-                    x = self._optimize_acqf(PosteriorMean(s.model))
-                v = float(s.posterior.mean(x[None, :])[0][0])
-                if v > value:
-                    u, value = x, v
-            s.incumbent = (u, value)
+            s.incumbent = self.acquisition_optimiser.maximise_mean(
+                s.posterior,
+                lambda: PosteriorMean(s.model, posterior_transform=self.objective),
+                self._torch,
+            )
         return s.incumbent
 
+    def _context(self, s: FittedSurrogate) -> AcquisitionContext:
+        return AcquisitionContext(
+            n_observations=self.n_observations,
+            dim=self.dim,
+            incumbent=lambda: self._incumbent(s)[1],
+            y_std=s.posterior.y_std,
+            posterior_transform=self.objective,
+        )
+
+    def _proposal(self, s: FittedSurrogate, acquisition: Acquisition) -> Proposal:
+        context = self._context(s)
+        closed = (
+            acquisition.closed_form(s.posterior, context)
+            if isinstance(s.posterior, ClosedFormPosterior)
+            else None
+        )
+        return Proposal(lambda: acquisition.build(s.model, context), closed, self.dim)
+
     def acquisition_function(self, thetas: np.ndarray) -> np.ndarray:
-        """The acquisition function of the next proposal at points (m, d), in closed form.
+        """The acquisition function of the next proposal at points (m, d).
 
         Log PI or log EI (natural log), or UCB in return units: the values
-        DIRECT maximises, equal to BoTorch's acquisition objects'.
+        the acquisition optimiser maximises (the closed form where there is
+        one, equal to BoTorch's acquisition objects').
         """
         if self.n_observations < 2:
             raise ValueError("the response surface needs at least 2 observations")
         u = self.bounds.to_unit(np.atleast_2d(np.asarray(thetas, dtype=float)))
-        return self._acquisition(self._fit())(u)
+        s = self._fit()
+        acquisition = self.acquisition_part.for_step(self.n_observations, self.n_init)
+        return self._proposal(s, acquisition).values(u)
 
-    def _best_f(self, s: _Surrogate) -> float:
+    def _best_f(self, s: FittedSurrogate) -> float:
         """The improvement threshold of PI and EI: the incumbent plus ``xi`` sd of the returns."""
+        acq = self.acquisition_part
+        if isinstance(acq, Improvement):
+            return acq.best_f(self._context(s))
         return self._incumbent(s)[1] + self.xi * s.posterior.y_std
-
-    def _acquisition(self, s: _Surrogate) -> Callable[[np.ndarray], np.ndarray]:
-        if self.acquisition in ("ucb", "gp-ucb"):
-            root = math.sqrt(self.beta())
-
-            def ucb(u: np.ndarray) -> np.ndarray:
-                mean, sd = s.posterior(u)
-                return mean + root * sd
-
-            return ucb
-        best_f = self._best_f(s)
-        if self.acquisition == "ei":
-
-            def log_ei(u: np.ndarray) -> np.ndarray:
-                mean, sd = s.posterior(u)
-                return log_expected_improvement((mean - best_f) / sd) + np.log(sd)
-
-            return log_ei
-
-        def log_pi(u: np.ndarray) -> np.ndarray:
-            mean, sd = s.posterior(u)
-            return log_ndtr((mean - best_f) / sd)
-
-        return log_pi
-
-    def _botorch_acquisition(self, s: _Surrogate) -> Any:
-        if self.acquisition in ("ucb", "gp-ucb"):
-            return UpperConfidenceBound(s.model, beta=self.beta())
-        cls = LogExpectedImprovement if self.acquisition == "ei" else LogProbabilityOfImprovement
-        return cls(s.model, best_f=self._best_f(s))
-
-    def _maximise_acquisition(self, s: _Surrogate) -> np.ndarray:
-        if self.optimiser == "botorch":
-            return self._optimize_acqf(self._botorch_acquisition(s))
-        return self._direct(self._acquisition(s))
-
-    def _direct(self, f: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
-        """Maximise ``f`` (vectorised over unit-cube points) by DIRECT, then L-BFGS-B."""
-
-        def neg(v: np.ndarray) -> float:
-            return -float(f(v[None, :])[0])
-
-        box = [(0.0, 1.0)] * self.dim
-        res = direct(neg, box, maxfun=self.maxfun, locally_biased=False, len_tol=1e-8)
-        best_u, best_v = np.clip(res.x, 0.0, 1.0), neg(np.clip(res.x, 0.0, 1.0))
-        polished = minimize(neg, best_u, method="L-BFGS-B", bounds=box)
-        if polished.fun < best_v:
-            best_u = np.clip(polished.x, 0.0, 1.0)
-        return best_u
-
-    def _optimize_acqf(self, acq: Any) -> np.ndarray:
-        box = torch.tensor([[0.0] * self.dim, [1.0] * self.dim], dtype=torch.float64)
-        seed = int(torch.randint(0, 2**31 - 1, (1,)).item())
-        with warnings.catch_warnings():
-            # BoTorch warns, then retries from new starting points, when L-BFGS-B stops
-            # abnormally (flat log-acquisitions far from the data do that); the retry is the fix.
-            warnings.filterwarnings("ignore", "Optimization failed", RuntimeWarning)
-            candidate, _ = optimize_acqf(
-                acq,
-                bounds=box,
-                q=1,
-                num_restarts=self.num_restarts,
-                raw_samples=self.raw_samples,
-                options={"seed": seed},
-            )
-        return np.clip(candidate.detach().numpy().reshape(-1).astype(float), 0.0, 1.0)
 
 
 def _choose(value: str, choices: tuple[str, ...], name: str) -> None:
