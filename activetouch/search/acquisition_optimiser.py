@@ -112,16 +112,21 @@ class Direct(AcquisitionOptimiser):
         DIRECT's evaluation budget per maximisation (None: ``500 d``).
     mean_starts : int
         Data points polished in the search for the posterior-mean maximum (>= 1).
+    polish : bool
+        Polish DIRECT's best point by L-BFGS-B (finite differences) on the acquisition.
 
     Examples
     --------
     >>> Direct(maxfun=300).options
-    {'optimiser': 'Direct', 'maxfun': 300, 'mean_starts': 5}
+    {'optimiser': 'Direct', 'maxfun': 300, 'mean_starts': 5, 'polish': True}
     """
 
-    def __init__(self, maxfun: int | None = None, mean_starts: int = POLISHED_STARTS) -> None:
+    def __init__(
+        self, maxfun: int | None = None, mean_starts: int = POLISHED_STARTS, polish: bool = True
+    ) -> None:
         self.maxfun = None if maxfun is None else check_int(maxfun, "maxfun", 10)
         self.mean_starts = check_int(mean_starts, "mean_starts", 1)
+        self.polish = bool(polish)
 
     def budget(self, dim: int) -> int:
         """DIRECT's evaluations for ``dim`` parameters."""
@@ -136,6 +141,8 @@ class Direct(AcquisitionOptimiser):
         box = [(0.0, 1.0)] * proposal.dim
         res = direct(neg, box, maxfun=self.budget(proposal.dim), locally_biased=False, len_tol=1e-8)
         best_u, best_v = np.clip(res.x, 0.0, 1.0), neg(np.clip(res.x, 0.0, 1.0))
+        if not self.polish:
+            return best_u
         polished = minimize(neg, best_u, method="L-BFGS-B", bounds=box)
         if polished.fun < best_v:
             best_u = np.clip(polished.x, 0.0, 1.0)
@@ -159,7 +166,12 @@ class Direct(AcquisitionOptimiser):
 
     @property
     def options(self) -> dict[str, Any]:
-        return {"optimiser": "Direct", "maxfun": self.maxfun, "mean_starts": self.mean_starts}
+        return {
+            "optimiser": "Direct",
+            "maxfun": self.maxfun,
+            "mean_starts": self.mean_starts,
+            "polish": self.polish,
+        }
 
 
 class OptimizeAcqf(AcquisitionOptimiser):

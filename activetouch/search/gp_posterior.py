@@ -49,18 +49,28 @@ def log_expected_improvement(z: np.ndarray) -> np.ndarray:
     [-0.9189, -808.2986]
     """
     z = np.asarray(z, dtype=float)
-    out = np.empty_like(z)
     upper = z > -1.0
-    if upper.any():
-        u = z[upper]
-        out[upper] = np.log(np.exp(-0.5 * u**2 - _HALF_LOG_2PI) + u * ndtr(u))
-    lower = ~upper
-    if lower.any():
-        v = z[lower]
-        w = np.log(np.abs(v) * erfcx(-v / math.sqrt(2.0))) + _HALF_LOG_PI_2
-        log1mexp = np.where(w > -math.log(2.0), np.log(-np.expm1(w)), np.log1p(-np.exp(w)))
-        out[lower] = -0.5 * v**2 - _HALF_LOG_2PI + log1mexp
+    # DIRECT evaluates one point at a time: a whole array in one branch needs no masks
+    if upper.all():
+        return _log_ei_upper(z)
+    if not upper.any():
+        return _log_ei_lower(z)
+    out = np.empty_like(z)
+    out[upper] = _log_ei_upper(z[upper])
+    out[~upper] = _log_ei_lower(z[~upper])
     return out
+
+
+def _log_ei_upper(z: np.ndarray) -> np.ndarray:
+    """``log(phi(z) + z Phi(z))`` directly, for ``z > -1``."""
+    return np.log(np.exp(-0.5 * z**2 - _HALF_LOG_2PI) + z * ndtr(z))
+
+
+def _log_ei_lower(z: np.ndarray) -> np.ndarray:
+    """``log(phi(z) + z Phi(z))`` through the scaled erfc, for ``z <= -1``."""
+    w = np.log(np.abs(z) * erfcx(-z / math.sqrt(2.0))) + _HALF_LOG_PI_2
+    log1mexp = np.where(w > -math.log(2.0), np.log(-np.expm1(w)), np.log1p(-np.exp(w)))
+    return -0.5 * z**2 - _HALF_LOG_2PI + log1mexp
 
 
 def log_probability_of_improvement(z: np.ndarray) -> np.ndarray:
