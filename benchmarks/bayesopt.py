@@ -75,9 +75,15 @@ def objective(name: str):
         f = benchmark(name)
         return f, f.bounds, lambda theta: f"{f.residual_error(theta):.4f}"
     from activetouch.experiments import TaskSpec
+    from activetouch.experiments.brute_force import grid_returns
 
     task = TaskSpec("curvature", {"c": 0.1}).task
-    return task.objective, Bounds(*task.param_bounds), lambda theta: "-"
+
+    def expected_return(theta: np.ndarray) -> str:
+        returns = grid_returns(task, theta[None, :], 5000, np.random.default_rng(7))[0]
+        return f"return {returns.mean():.3f}"
+
+    return task.objective, Bounds(*task.param_bounds), expected_return
 
 
 def warm_up(f, bounds: Bounds) -> None:
@@ -97,7 +103,7 @@ def runs(args) -> None:
         "CPU / default",
         "in ask s",
         "in tell + recommend s",
-        "residual error (median)",
+        "residual error or return (median)",
     ]
     print("| " + " | ".join(columns) + " |")
     print("|---" * len(columns) + "|")

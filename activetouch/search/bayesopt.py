@@ -40,6 +40,7 @@ from activetouch.search.acquisition_optimiser import (
 )
 from activetouch.search.bounds import Bounds
 from activetouch.search.gp_posterior import (
+    POLISHED_STARTS,
     BoTorchPosterior,
     ClosedFormPosterior,
     PosteriorEvaluator,
@@ -139,18 +140,34 @@ class BayesOpt(Optimiser):
 
     The acquisition is maximised either with DIRECT (``optimiser="direct"``,
     ``scipy.optimize.direct`` on the closed-form posterior of
-    :class:`GPPosterior`, then polished with L-BFGS-B; the closed forms of the
-    acquisitions match BoTorch's ``LogProbabilityOfImprovement``,
-    ``LogExpectedImprovement`` and ``UpperConfidenceBound``), or with
-    BoTorch's ``optimize_acqf`` on those acquisition objects
-    (``optimiser="botorch"``, ``beta = kappa^2``).
+    :class:`~activetouch.search.gp_posterior.ClosedFormPosterior`, then
+    polished with L-BFGS-B; the closed forms of the acquisitions match
+    BoTorch's ``LogProbabilityOfImprovement``, ``LogExpectedImprovement``
+    and ``UpperConfidenceBound``), or with BoTorch's ``optimize_acqf`` on
+    those acquisition objects (``optimiser="botorch"``, ``beta = kappa^2``).
+
+    These string options name parts, which can be passed in instead: a
+    ``surrogate`` (:class:`~activetouch.search.surrogate.Surrogate`; the
+    default is :class:`~activetouch.search.surrogate.GPSurrogate` with
+    ``kernel``, ``mean``, ``min_noise``, ``mll_ftol``), an ``acquisition``
+    (:class:`~activetouch.search.acquisition.Acquisition`, for instance any
+    BoTorch acquisition through
+    :class:`~activetouch.search.acquisition.BoTorchAcquisition`) and an
+    ``optimiser``
+    (:class:`~activetouch.search.acquisition_optimiser.AcquisitionOptimiser`:
+    :class:`~activetouch.search.acquisition_optimiser.Direct` or
+    :class:`~activetouch.search.acquisition_optimiser.OptimizeAcqf`). A
+    surrogate with several outputs (``n_outputs``) models several outcomes
+    per trial (``tell(..., outcomes=...)``) and a BoTorch posterior transform
+    (``objective``, e.g. ``ScalarizedPosteriorTransform``) makes them the
+    return the acquisitions and the recommendation maximise.
 
     Parameters
     ----------
     bounds : Bounds
         The search box (any dimension).
-    acquisition : {"ei", "pi", "ucb", "gp-ucb"}
-        Acquisition function.
+    acquisition : {"ei", "pi", "ucb", "gp-ucb"} or Acquisition
+        Acquisition function (a name builds it with ``xi``, ``kappa``, ``delta``, ``nu``).
     xi : float
         Exploration margin of PI and EI (>= 0), in standard deviations of the returns.
     kappa : float
@@ -161,8 +178,10 @@ class BayesOpt(Optimiser):
         Size of the initial design (>= 2; 36 = a 6 x 6 grid in 2-D).
     init : {"stratified", "uniform"}
         Initial design: stratified (grid or Latin hypercube) or plain uniform.
-    optimiser : {"direct", "botorch"}
-        How the acquisition (and the posterior mean) is maximised.
+    optimiser : {"direct", "botorch"} or AcquisitionOptimiser
+        How the acquisition (and the posterior mean) is maximised (a name
+        builds it with ``maxfun``, ``mean_starts``, ``polish`` or
+        ``num_restarts``, ``raw_samples``).
     kernel : {"se", "matern52", "nn"}
         Squared-exponential (RBF) or Matern-5/2 ARD kernel, with BoTorch's
         dimension-scaled lengthscale prior, or the dissertation's other
@@ -196,6 +215,23 @@ class BayesOpt(Optimiser):
         fastest for GPs of a few hundred points, and makes the proposals
         independent of the environment's thread settings. ``None`` leaves
         the threads as they are.
+    refit_growth : float
+        With the default surrogate: refit the hyperparameters only once the
+        data have grown by this fraction since the last fit (0: every trial;
+        see :class:`~activetouch.search.surrogate.GPSurrogate`).
+    polish, mean_starts : bool, int
+        With ``optimiser="direct"``: polish DIRECT's point by L-BFGS-B, and
+        how many data points start the posterior-mean search (5).
+    surrogate : Surrogate, optional
+        The model and its fit, instead of the default ``GPSurrogate``.
+    objective : botorch PosteriorTransform, optional
+        The return as a function of the outputs (required for ``n_outputs > 1``).
+    n_outputs : int
+        Outcomes per trial that the surrogate models (1: the return itself).
+    evaluator : {"auto", "closed-form", "botorch"}
+        How DIRECT and the posterior-mean search evaluate the posterior:
+        the closed form where the model has one (``"auto"``), or always the
+        BoTorch model and acquisition objects.
     rng : Generator, int, SeedSequence or None
         Source of randomness (the design, and the seeds of torch's generator).
 
@@ -239,6 +275,9 @@ class BayesOpt(Optimiser):
         torch_threads: int | None = 1,
         min_noise: float = 1e-6,
         mll_ftol: float = 1e-6,
+        refit_growth: float = 0.0,
+        polish: bool = True,
+        mean_starts: int = POLISHED_STARTS,
         surrogate: Surrogate | None = None,
         objective: PosteriorTransform | None = None,
         n_outputs: int = 1,
@@ -304,12 +343,22 @@ class BayesOpt(Optimiser):
         )
         self.optimiser = optimiser if isinstance(optimiser, str) else "custom"
         self.acquisition_optimiser: AcquisitionOptimiser = (
-            (Direct(maxfun) if optimiser == "direct" else OptimizeAcqf(num_restarts, raw_samples))
+            (
+                Direct(maxfun, mean_starts=mean_starts, polish=polish)
+                if optimiser == "direct"
+                else OptimizeAcqf(num_restarts, raw_samples)
+            )
             if isinstance(optimiser, str)
             else optimiser
         )
         self.surrogate: Surrogate = (
-            GPSurrogate(kernel, mean, min_noise=self.min_noise, mll_ftol=self.mll_ftol)
+            GPSurrogate(
+                kernel,
+                mean,
+                min_noise=self.min_noise,
+                mll_ftol=self.mll_ftol,
+                refit_growth=refit_growth,
+            )
             if surrogate is None
             else surrogate
         )
@@ -336,6 +385,10 @@ class BayesOpt(Optimiser):
         )
         # the parts beyond the string options are recorded only when used, so that the
         # configuration (and the trial logs written with it) of a plain BayesOpt stays as it was
+        lighter = {"refit_growth": float(refit_growth), "polish": bool(polish)}
+        lighter["mean_starts"] = check_int(mean_starts, "mean_starts", 1)
+        defaults = {"refit_growth": 0.0, "polish": True, "mean_starts": POLISHED_STARTS}
+        self.options.update({k: v for k, v in lighter.items() if v != defaults[k]})
         if surrogate is not None:
             self.options["surrogate"] = surrogate.options
         if objective is not None:
