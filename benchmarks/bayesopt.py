@@ -195,7 +195,8 @@ def plot(rows, path: str, note: str) -> None:
     ax.loglog(
         n, [r[4] for r in rows], "D-", color="tab:red", label="fast: one step (fits amortised)"
     )
-    ax.loglog(n, (n / n[0]) ** 2 * rows[0][1], ":", color="grey", label="quadratic in n")
+    ax.loglog(n, (n / n[0]) ** 2 * rows[0][3], ":", color="grey", label="quadratic in n")
+    ax.loglog(n, (n / n[0]) ** 3 * rows[0][2], "-.", color="grey", label="cubic in n")
     ax.set_xlabel("observations n (trials so far)")
     ax.set_ylabel("CPU time per step (s, median)")
     ax.set_title("Bayesian optimisation step cost, 2-D Branin, EI, SE kernel", fontsize=10)
@@ -224,10 +225,12 @@ def main() -> None:
         f"{platform.machine()}, {os.cpu_count()} cores, load {load:.1f}, "
         f"torch {torch.__version__}, {time.strftime('%Y-%m-%d')}"
     )
-    print(
-        f"{args.note}; BayesOpt runs torch and BLAS on 1 thread; {args.function}, "
-        f"{args.n_init} + {args.trials - args.n_init} trials\n"
+    what = (
+        "one step of Branin, EI, after n random points"
+        if args.curve
+        else f"{args.function}, {args.n_init} + {args.trials - args.n_init} trials"
     )
+    print(f"{args.note}; BayesOpt runs torch and BLAS on 1 thread; {what}\n")
     if args.curve:
         curve(args)
     else:

@@ -92,7 +92,7 @@ class AcquisitionOptimiser(ABC):
 
 def _best_training_point(posterior: PosteriorEvaluator) -> tuple[np.ndarray, np.ndarray]:
     """The training inputs sorted by posterior mean, best first, and their means."""
-    train_mean = posterior.mean(posterior.train_x)[0]
+    train_mean = posterior.mean_values(posterior.train_x)
     order = np.argsort(train_mean)[::-1]
     return order, train_mean
 

@@ -212,6 +212,14 @@ class ClosedFormPosterior:
         grad = self.y_std * np.einsum("mn,mnd->md", slope * self._alpha, diff) * self._inv_ls
         return mean, grad
 
+    def mean_values(self, u: np.ndarray) -> np.ndarray:
+        """Posterior mean at unit-cube points ``u`` (m, d), as :meth:`mean`, without gradient."""
+        if self.kernel == "nn":
+            return self._nn_mean(u)[0]
+        diff = self._xs[None, :, :] - (u * self._inv_ls)[:, None, :]
+        k = self._kernel(np.sum(diff * diff, axis=-1))[0]
+        return self.y_mean + self.y_std * (self.constant + k @ self._alpha)
+
     def _nn_terms(self, u: np.ndarray) -> tuple[np.ndarray, ...]:
         """The terms of the NN kernel between points ``u`` (m, d) and the training inputs.
 
@@ -296,6 +304,10 @@ class BoTorchPosterior:
             mean = post.mean.reshape(-1).numpy().astype(float)
             sd = post.variance.clamp_min(MIN_VARIANCE).sqrt().reshape(-1).numpy().astype(float)
         return mean, sd
+
+    def mean_values(self, u: np.ndarray) -> np.ndarray:
+        """Posterior mean at unit-cube points ``u`` (m, d)."""
+        return self(u)[0]
 
     def mean(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean at unit-cube points ``u`` (m, d) and its gradient (m, d), by autograd."""
