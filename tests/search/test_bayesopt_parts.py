@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 import torch
 from botorch.acquisition.objective import ScalarizedPosteriorTransform
+from search_toys import FailAfter, assert_same_result
 
-from activetouch.search import BayesOpt, Bounds
+from activetouch.search import BayesOpt, Bounds, benchmark, optimise
 from activetouch.search.acquisition import UCB, Acquisition, Exploit, LogEI
 from activetouch.search.acquisition_optimiser import Direct
 from activetouch.search.gp_posterior import _cholesky
@@ -64,13 +65,14 @@ def test_an_objective_over_two_outputs():
         n_outputs=2,
         objective=objective,
         optimiser=Direct(maxfun=30, mean_starts=1),
-        n_init=16,
+        surrogate=GPSurrogate(refit_every=50),  # one (batched, two-output) fit, at n = 9
+        n_init=9,
         rng=0,
     )
     assert bo.options["n_outputs"] == 2
     with pytest.raises(ValueError, match="outcomes"):
         bo.tell(bo.ask(), np.array([0.0]))
-    for _ in range(18):
+    for _ in range(10):
         x = bo.ask()
         out = (x - [0.5, 1.0]) ** 2
         bo.tell(x, -out.sum(axis=1), outcomes=out)
@@ -124,3 +126,17 @@ def test_cholesky_falls_back_to_jitter_on_a_singular_matrix():
     with pytest.warns(Warning, match="jitter"):
         chol = _cholesky(k)
     np.testing.assert_allclose(chol @ chol.T, k, atol=1e-6)
+
+
+def test_the_lighter_schedule_resumes_exactly(tmp_path):
+    f = benchmark("branin")
+    log = tmp_path / "bo.jsonl"
+
+    def bo():
+        return BayesOpt(f.bounds, n_init=4, maxfun=100, refit_growth=0.3, polish=False, rng=3)
+
+    assert bo().options["refit_growth"] == 0.3 and "refit_growth" not in BayesOpt(BOX).options
+    full = optimise(f, bo(), trials=10)
+    with pytest.raises(RuntimeError):
+        optimise(FailAfter(f, 7), bo(), trials=10, log=log)
+    assert_same_result(full, optimise(f, bo(), trials=10, log=log))
