@@ -414,6 +414,8 @@ class BayesOpt(Optimiser):
         # data from its own optimum would move it (the fit's tolerance is loose) and diverge
         self._hyper_n = 0
         self._surrogate: FittedSurrogate | None = None
+        # the closed-form GP of the first _hyper_n points, which later steps extend
+        self._base: tuple[tuple[int, tuple[float, ...]], ClosedFormPosterior] | None = None
 
     @property
     def n_observations(self) -> int:
@@ -477,6 +479,7 @@ class BayesOpt(Optimiser):
 
     def _restored(self) -> None:
         self._surrogate = None
+        self._base = None
 
     def recommend(self) -> np.ndarray:
         if self.n_observations == 0:
@@ -510,10 +513,12 @@ class BayesOpt(Optimiser):
         self._hyper = self.surrogate.hyperparameters(model)
         if refit:
             self._hyper_n = n
-        self._surrogate = FittedSurrogate(model, self._evaluator(model))
+        self._surrogate = FittedSurrogate(model, self._evaluator(model, train_x, train_y))
         return self._surrogate
 
-    def _evaluator(self, model: Model) -> PosteriorEvaluator:
+    def _evaluator(
+        self, model: Model, train_x: torch.Tensor, train_y: torch.Tensor
+    ) -> PosteriorEvaluator:
         closed = self.objective is None and ClosedFormPosterior.supports(model)
         if self.evaluator == "closed-form" and not closed:
             raise ValueError(
@@ -521,9 +526,21 @@ class BayesOpt(Optimiser):
                 f"({type(getattr(model, 'covar_module', None)).__name__}, "
                 f"{model.num_outputs} output(s)); use evaluator='auto' or 'botorch'"
             )
-        if closed and self.evaluator != "botorch":
+        if not closed or self.evaluator == "botorch":
+            return BoTorchPosterior(model, self.objective, y_std=float(np.std(self.y, ddof=1)))
+        if self._hyper_n >= self.n_observations:
             return ClosedFormPosterior(model)
-        return BoTorchPosterior(model, self.objective, y_std=float(np.std(self.y, ddof=1)))
+        # hyperparameters not refitted since _hyper_n points: extend that GP's factor by the
+        # newer points instead of factorising again. The base is rebuilt the same way after a
+        # resume, so a resumed run computes what an uninterrupted one does.
+        key = (self._hyper_n, tuple(self._hyper or ()))
+        if self._base is None or self._base[0] != key:
+            with self._torch():
+                head = self.surrogate.fit(
+                    train_x[: self._hyper_n], train_y[: self._hyper_n], self._hyper, False
+                )
+            self._base = (key, ClosedFormPosterior(head))
+        return ClosedFormPosterior(model, base=self._base[1])
 
     def _incumbent(self, s: FittedSurrogate) -> tuple[np.ndarray, float]:
         """Argmax of the posterior mean over the domain (unit cube), and its value.

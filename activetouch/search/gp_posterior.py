@@ -113,7 +113,7 @@ class ClosedFormPosterior:
     True
     """
 
-    def __init__(self, model: Model) -> None:
+    def __init__(self, model: Model, base: ClosedFormPosterior | None = None) -> None:
         kernel = self.kernel_name(model)
         if kernel is None:
             raise ValueError(
@@ -136,23 +136,70 @@ class ClosedFormPosterior:
             self.y_mean = float(tf.means.reshape(-1)[0])
             self.y_std = float(tf.stdvs.reshape(-1)[0])
         self.kernel = kernel
+        self.lengthscale, self.noise = ls, noise
+        self.train_x = x
         if kernel == "nn":
             self._ls = ls
             self._a = neural_network_features(x, ls)
             self._n = 1.0 + np.einsum("nd,nd->n", self._a, self._a)
-            _, _, dot, q = self._nn_terms(x)
-            k = np.arcsin(dot / q)
         else:
             self._xs = x / ls
             self._inv_ls = 1.0 / ls
-            diff = self._xs[:, None, :] - self._xs[None, :, :]
-            k = self._kernel(np.sum(diff * diff, axis=-1))[0]
-        k[np.diag_indices_from(k)] += noise
-        chol = _cholesky(k)
-        linv = solve_triangular(chol, np.eye(len(k)), lower=True)
+        if base is not None and self.extends(base):
+            linv = self._extended_inverse_factor(base)
+        else:
+            if kernel == "nn":
+                _, _, dot, q = self._nn_terms(x)
+                k = np.arcsin(dot / q)
+            else:
+                diff = self._xs[:, None, :] - self._xs[None, :, :]
+                k = self._kernel(np.sum(diff * diff, axis=-1))[0]
+            k[np.diag_indices_from(k)] += noise
+            chol = _cholesky(k)
+            linv = solve_triangular(chol, np.eye(len(k)), lower=True)
+        self._linv = linv
         self._linv_t = np.ascontiguousarray(linv.T)
         self._alpha = self._linv_t @ (linv @ (targets - self.constant))
-        self.train_x = x
+
+    def extends(self, base: ClosedFormPosterior) -> bool:
+        """Whether ``base`` is this GP on the first of its training points, same hyperparameters."""
+        n0 = len(base.train_x)
+        return (
+            base.kernel == self.kernel
+            and base.noise == self.noise
+            and np.array_equal(base.lengthscale, self.lengthscale)
+            and n0 < len(self.train_x)
+            and np.array_equal(base.train_x, self.train_x[:n0])
+        )
+
+    def _train_kernel(self, rows: slice, cols: slice) -> np.ndarray:
+        """The noise-free kernel between two blocks of the training inputs."""
+        if self.kernel == "nn":
+            dot = self._a[rows] @ self._a[cols].T
+            return np.arcsin(dot / np.sqrt(np.outer(self._n[rows], self._n[cols])))
+        diff = self._xs[rows][:, None, :] - self._xs[cols][None, :, :]
+        return self._kernel(np.sum(diff * diff, axis=-1))[0]
+
+    def _extended_inverse_factor(self, base: ClosedFormPosterior) -> np.ndarray:
+        """``L^-1`` of the training covariance, from ``base``'s for its first ``n0`` points.
+
+        With ``K = [[K00, K01], [K10, K11]]`` and ``K00 = L0 L0^T`` known,
+        ``L10 = (L0^-1 K01)^T`` and ``L11 = chol(K11 - L10 L10^T)``: O(n0^2 m)
+        for ``m`` new points instead of O(n^3), the step of a run whose
+        hyperparameters were not refitted.
+        """
+        n0, n = len(base.train_x), len(self.train_x)
+        old, new = slice(0, n0), slice(n0, n)
+        k11 = self._train_kernel(new, new)
+        k11[np.diag_indices_from(k11)] += self.noise
+        l10 = (base._linv @ self._train_kernel(old, new)).T
+        l11 = _cholesky(k11 - l10 @ l10.T)
+        l11_inv = solve_triangular(l11, np.eye(n - n0), lower=True)
+        linv = np.zeros((n, n))
+        linv[old, old] = base._linv
+        linv[new, new] = l11_inv
+        linv[new, old] = -l11_inv @ (l10 @ base._linv)
+        return linv
 
     @staticmethod
     def kernel_name(model: Model) -> str | None:

@@ -9,7 +9,7 @@ from search_toys import FailAfter, assert_same_result
 from activetouch.search import BayesOpt, Bounds, benchmark, optimise
 from activetouch.search.acquisition import UCB, Acquisition, Exploit, LogEI
 from activetouch.search.acquisition_optimiser import Direct
-from activetouch.search.gp_posterior import _cholesky
+from activetouch.search.gp_posterior import ClosedFormPosterior, _cholesky
 from activetouch.search.surrogate import GPSurrogate
 
 BOX = Bounds([-2.0, -1.0], [2.0, 3.0])
@@ -140,3 +140,16 @@ def test_the_lighter_schedule_resumes_exactly(tmp_path):
     with pytest.raises(RuntimeError):
         optimise(FailAfter(f, 7), bo(), trials=10, log=log)
     assert_same_result(full, optimise(f, bo(), trials=10, log=log))
+
+
+@pytest.mark.parametrize("kernel", ["se", "nn"])
+def test_steps_without_a_refit_extend_the_last_factor(kernel):
+    bo = BayesOpt(BOX, kernel=kernel, n_init=8, maxfun=100, refit_growth=0.5, rng=2)
+    run(bo, 11)  # refit at 8, then 9, 10, 11 reuse its hyperparameters
+    s = bo._fit()
+    assert bo._hyper_n == 8 and bo.n_observations == 11
+    fresh = ClosedFormPosterior(s.model)
+    assert fresh.extends(bo._base[1]) and not np.array_equal(fresh._linv, s.posterior._linv)
+    u = np.random.default_rng(0).random((30, 2))
+    for a, b in zip(s.posterior(u), fresh(u), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-10)
