@@ -11,7 +11,9 @@ Measures, once the simulated datasets and likelihood tables are cached:
   call) beside the previous way (20,000-episode chunks through the reference
   engine), with the same draws and the same surface;
 - the same episodes through the generic object-oriented loop (run_episode), for scale;
-- contour-following episodes per second.
+- contour-following episodes per second with the vectorised engine
+  (:class:`~activetouch.tasks.contour_batch.ContourEngine`) beside the generic
+  loop on the same per-episode draws (ratio; returns checked identical).
 Pin BLAS to one thread (OPENBLAS_NUM_THREADS=1) for the figures in docs/benchmarks.md.
 """
 
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import os
 import platform
+import sys
 import time
 
 import numpy as np
@@ -26,6 +29,7 @@ import numpy as np
 from activetouch.tasks.contour import ContourTask
 from activetouch.tasks.focal_batch import EpisodeDraws, FocalBatch
 from activetouch.tasks.perception import CurvatureTask
+from activetouch.tasks.task import Task
 
 
 def timed(fn):
@@ -77,6 +81,9 @@ def main() -> None:
         f"python {platform.python_version()}, load average {os.getloadavg()[0]:.1f}, "
         f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}"
     )
+    if "--contour" in sys.argv:  # the contour figures only
+        contour_rates(ContourTask(), episodes=2000, loop_episodes=20)
+        return
     task, t_ready = timed(lambda: CurvatureTask(c=0.1))
     print(f"curvature task ready in {t_ready:.1f} s (cached data)")
     rng = np.random.default_rng(0)
@@ -107,10 +114,31 @@ def main() -> None:
     m = 2000
     _, t_loop = timed(lambda: [task.episode([0.35, -20.0], rng) for _ in range(m)])
     print(f"generic loop (run_episode): {m / t_loop:,.0f} episodes/s")
-    contour = ContourTask()
-    k = 20
-    _, t_contour = timed(lambda: [contour.episode([0.5, 0.0], rng) for _ in range(k)])
-    print(f"contour following (50 iterations): {k / t_contour:,.1f} episodes/s")
+    contour_rates(ContourTask(), episodes=2000, loop_episodes=20)
+
+
+def contour_rates(task: ContourTask, episodes: int, loop_episodes: int) -> None:
+    """Contour following: the engine beside the generic loop, on the same per-episode draws.
+
+    The first ``loop_episodes`` candidates also run through the generic loop
+    (``Task.batch``), and their returns are checked equal to the engine's.
+    """
+    rng = np.random.default_rng(4)
+    lo, hi = task.param_bounds
+    for label, thetas in (
+        ("over the parameter box", lo + (hi - lo) * rng.random((episodes, 2))),
+        ("at (0.5, 0 deg)", np.tile([0.5, 0.0], (episodes, 1))),
+    ):
+        gens = [[np.random.default_rng([7, i])] for i in range(episodes)]
+        fast, t_fast = timed(lambda: task.batch(thetas, gens))  # noqa: B023
+        gens = [[np.random.default_rng([7, i])] for i in range(loop_episodes)]
+        loop, t_loop = timed(lambda: Task.batch(task, thetas[:loop_episodes], gens))  # noqa: B023
+        rate, loop_rate = episodes / t_fast, loop_episodes / t_loop
+        print(
+            f"contour following (50 iterations), {label}: {rate:,.0f} episodes/s "
+            f"(generic loop {loop_rate:,.1f}, x{rate / loop_rate:.0f}; "
+            f"identical: {np.array_equal(fast[:loop_episodes], loop)})"
+        )
 
 
 if __name__ == "__main__":

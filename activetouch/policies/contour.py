@@ -134,6 +134,7 @@ class ContourFamily(PolicyFamily):
 
     names = ("threshold", "offset")
     units = ("probability", "deg")
+    fast_path = ContourFollower
 
     def __init__(
         self,
@@ -161,6 +162,11 @@ class ContourFamily(PolicyFamily):
             context.where,
             context.what,
         )
+
+    def engine_parameters(self, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(thresholds, offsets deg)`` of every row of ``thetas`` for the vectorised engine."""
+        t = np.atleast_2d(np.asarray(thetas, dtype=float))
+        return t[:, 0], t[:, 1]
 
     def config(self) -> dict:
         return {

@@ -4,8 +4,10 @@ A task searches over a :class:`PolicyFamily`. The family says what its
 parameters are (names, units, box) and builds the decision maker of one
 parameter vector for the task's variables (:class:`PolicyContext`). It also
 declares what a faster engine may rely on: :attr:`PolicyFamily.fast_path`
-(its policies are the threshold rule moving to a focal point in whole cells,
-which the vectorised engine of :mod:`activetouch.tasks.focal_batch` runs)
+(the decision maker class its policies all are, with the parameters of
+:meth:`PolicyFamily.engine_parameters`: :class:`~activetouch.policies.ActiveFocal`
+moving in whole cells, which :mod:`activetouch.tasks.focal_batch` runs, or the
+contour follower, which :mod:`activetouch.tasks.contour_batch` runs)
 and :attr:`PolicyFamily.threshold_index` (one parameter is a decision
 threshold and the moves do not depend on it). A family that declares
 nothing runs on the generic loop, which is always correct.
@@ -87,10 +89,13 @@ class PolicyFamily(ABC):
         Index of a parameter that is the threshold of a
         :class:`~activetouch.policies.ThresholdPolicy` whose moves do not
         depend on it; ``None`` if there is none.
-    fast_path : bool
-        Whether every policy of the family is ``ActiveFocal(threshold,
-        focal point)`` moving in whole cells, as the vectorised engine
-        assumes (see :meth:`engine_parameters`).
+    fast_path : type of DecisionMaker or None
+        The class every policy of the family is, exactly, with the
+        parameters :meth:`engine_parameters` gives: a task whose vectorised
+        engine runs that class runs the family on it
+        (:class:`~activetouch.policies.ActiveFocal` moving in whole cells on
+        the focal perception tasks, the contour follower on the contour
+        task); ``None``: the generic loop.
 
     Examples
     --------
@@ -105,7 +110,7 @@ class PolicyFamily(ABC):
     units: tuple[str, ...] = ()
     bounds: tuple[np.ndarray, np.ndarray]
     threshold_index: int | None = None
-    fast_path: bool = False
+    fast_path: type[DecisionMaker] | None = None
 
     @property
     def dimension(self) -> int:
@@ -117,9 +122,11 @@ class PolicyFamily(ABC):
         """The decision maker of parameters ``theta`` (shape (d,), inside :attr:`bounds`)."""
 
     def engine_parameters(self, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(thresholds, focal points)`` of every row of ``thetas`` for the vectorised engine.
+        """The :attr:`fast_path` policy's parameters for every row of ``thetas``, for its engine.
 
-        Only families with :attr:`fast_path` implement it.
+        ``(thresholds, focal points)`` for ActiveFocal, ``(thresholds,
+        offsets)`` for the contour follower; only families with a
+        :attr:`fast_path` implement it.
         """
         raise NotImplementedError(f"{type(self).__name__} declares no fast path")
 
@@ -152,7 +159,7 @@ class ActiveFocalFamily(PolicyFamily):
     names = ("threshold", "focal_point")
     units = ("probability", "mm")
     threshold_index = 0
-    fast_path = True
+    fast_path = ActiveFocal
 
     def __init__(
         self, threshold_bounds: tuple[float, float], focal_bounds: tuple[float, float]

@@ -13,6 +13,8 @@ from activetouch.actions import Move
 from activetouch.estimators import StateEstimator
 from activetouch.policies import PolicyContext
 from activetouch.policies.contour import ContourFamily, ContourFollower
+from activetouch.tasks.agents import AgentFactory
+from activetouch.tasks.contour_batch import ContourDraws, ContourEngine, ContourPolicy
 from activetouch.tasks.datasets import DISK_RADIUS, EDGE_POSITION, TaskData
 from activetouch.tasks.episode import Episode, run_episode
 from activetouch.tasks.perception import ORIENTATION, OrientationTask
@@ -71,6 +73,9 @@ class ContourWorld(World):
         self.edge_position = float(edge_position)
         self._rng: np.random.Generator | None = None
         self._xy = np.zeros(2)
+        c = replay.classes
+        gaps = np.diff(np.r_[c, c[0] + 360.0])
+        self._neighbours_suffice = bool(c[0] >= 0.0 and c[-1] < 360.0 and np.all(gaps > 1e-6))
 
     def state_of(self, xy: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Tangent angle (degrees, [0, 360)) and radial position (mm) of points ``(n, 2)``."""
@@ -79,11 +84,22 @@ class ContourWorld(World):
         angle = np.mod(polar + 90.0, 360.0)
         return angle, np.hypot(d[:, 0], d[:, 1]) - self.radius + self.edge_position
 
+    def start_positions(self, uniforms: ArrayLike) -> np.ndarray:
+        """Start positions ``(n, 2)`` mm from two uniform draws in [0, 1) per row ``(n, 2)``.
+
+        A uniform polar angle and a radius jittered uniformly by
+        ``start_offset``: ``rng.uniform(0, 2 pi)`` and ``rng.uniform(-s, s)``
+        of the same draws (NumPy computes ``low + (high - low) u``).
+        """
+        u = np.asarray(uniforms, dtype=float).reshape(-1, 2)
+        phi = 0.0 + (2 * np.pi - 0.0) * u[:, 0]
+        s = self.start_offset
+        r = self.radius + (-s + (s - -s) * u[:, 1])
+        return self.centre + r[:, None] * np.stack([np.cos(phi), np.sin(phi)], axis=1)
+
     def reset(self, rng: np.random.Generator) -> ReplayTap:
         self._rng = rng
-        phi = rng.uniform(0.0, 2 * np.pi)
-        r = self.radius + rng.uniform(-self.start_offset, self.start_offset)
-        self._xy = self.centre + r * np.array([np.cos(phi), np.sin(phi)])
+        self._xy = self.start_positions(rng.random(2))[0]
         return self._tap()
 
     def act(self, move: Move) -> ReplayTap:
@@ -92,12 +108,39 @@ class ContourWorld(World):
         self._xy = self._xy + np.array([move.get("x"), move.get("y")])
         return self._tap()
 
-    def _tap(self) -> ReplayTap:
-        angle, r = self.state_of(self._xy)
+    def lookup(self, xy: ArrayLike, u: ArrayLike) -> np.ndarray:
+        """Recorded tap indices for sensor positions ``(n, 2)`` mm and uniform draws ``(n,)``.
+
+        The recording of the nearest angle class (on the circle) at the
+        radial position, drawn among repeats by ``u``
+        (:meth:`ReplayWorld.lookup`); vectorised, so a batch engine taps
+        exactly as :meth:`act` does.
+        """
+        angle, r = self.state_of(xy)
+        return self.replay.lookup(self.nearest_class(angle), r, u)
+
+    def nearest_class(self, angle: ArrayLike) -> np.ndarray:
+        """Index of the angle class nearest to each angle on the circle (degrees, ``(n,)``).
+
+        The first of equally near classes, as ``argmin`` over all classes
+        of ``|((class - angle + 180) mod 360) - 180|``; for classes inside
+        [0, 360) at least 1e-6 degrees apart only the two neighbours of each
+        angle are compared (the same numbers, 18 times less work for 36 classes).
+        """
+        a = np.asarray(angle, dtype=float).reshape(-1)
         classes = self.replay.classes
-        # nearest angle class on the circle
-        k = np.argmin(np.abs((classes - angle[0] + 180.0) % 360.0 - 180.0))
-        i = int(self.replay.lookup([k], r, [self._rng.random()])[0])
+
+        if not self._neighbours_suffice:
+            return np.argmin(np.abs((classes - a[:, None] + 180.0) % 360.0 - 180.0), axis=1)
+        above = np.searchsorted(classes, a)
+        below, above = (above - 1) % classes.size, above % classes.size
+        d_below = np.abs((classes[below] - a + 180.0) % 360.0 - 180.0)
+        d_above = np.abs((classes[above] - a + 180.0) % 360.0 - 180.0)
+        first = np.minimum(below, above)
+        return np.where(d_below < d_above, below, np.where(d_above < d_below, above, first))
+
+    def _tap(self) -> ReplayTap:
+        i = int(self.lookup(self._xy, [self._rng.random()])[0])
         return ReplayTap(self.replay.features[i], i)
 
     @property
@@ -261,6 +304,11 @@ class ContourTask(Task):
         self.param_bounds = self.family.bounds
         self.orientation = OrientationTask(data=data, seed=seed, cache=cache, **options)
         self.world = ContourWorld(self.orientation.world)
+        o = self.orientation
+        # the vectorised episodes (see the vectorised property)
+        self.engine: ContourEngine | None = None
+        if o.table is not None:
+            self.engine = ContourEngine(self.world, o.table, o.where_axis, o.what_axis)
 
     def __repr__(self) -> str:
         lo, hi = self.param_bounds
@@ -304,11 +352,93 @@ class ContourTask(Task):
         """``-(a N_taps + b L_active + g E_track)`` (eq. 4.1)."""
         return episode.contour_return(self.a, self.b, self.g)
 
+    @property
+    def vectorised(self) -> bool:
+        """Whether episodes run on the vectorised engine.
+
+        True when the policy family declares the contour follower as its fast
+        path, the orientation task's estimator factory declares the histogram
+        filter's, the world replays the orientation task's test taps, and
+        :meth:`policy` and :meth:`estimator` are this class's (a subclass
+        that overrides them runs the generic loop, so its own are used).
+        """
+        return (
+            self.engine is not None
+            and self.engine.world is self.world
+            and self.family.fast_path is ContourFollower
+            and isinstance(self.orientation.agent, AgentFactory)
+            and self.orientation.agent.fast_path
+            and type(self).policy is ContourTask.policy
+            and type(self).estimator is ContourTask.estimator
+        )
+
+    @property
+    def engine_policy(self) -> ContourPolicy:
+        """The followers' fixed settings, as the engine takes them."""
+        f = self.family
+        return ContourPolicy(f.focal_point, f.step, f.iterations, f.max_corrections)
+
+    def run_batch(
+        self,
+        thetas: ArrayLike,
+        rng: np.random.Generator | None = None,
+        draws: ContourDraws | None = None,
+    ) -> np.ndarray:
+        """Vectorised returns of one episode per row of ``thetas`` (n, 2).
+
+        The episodes' randomness comes from ``rng`` or is given as ``draws``
+        (see :class:`~activetouch.tasks.contour_batch.ContourEngine`). Only for
+        a task whose :attr:`vectorised` is true.
+        """
+        if not self.vectorised or self.engine is None:
+            raise ValueError(f"{self!r} has no vectorised engine: use returns() or batch()")
+        thresholds, offsets = self.family.engine_parameters(self.check_thetas(thetas))
+        batch = self.engine.run(thresholds, offsets, self.engine_policy, rng, draws)
+        return batch.returns(self.a, self.b, self.g)
+
+    def returns(self, thetas: ArrayLike, rng: np.random.Generator) -> np.ndarray:
+        """Return of one episode per row of ``thetas`` (n, 2), vectorised when possible.
+
+        On the engine the episodes draw from ``rng`` in another order than
+        the loop, so the numbers are the loop's in distribution only; use
+        :meth:`batch` (one generator per episode) for the loop's numbers.
+        """
+        if self.vectorised:
+            return self.run_batch(thetas, rng)
+        return super().returns(thetas, rng)
+
+    def batch(self, thetas: ArrayLike, rngs: list[list[np.random.Generator]]) -> np.ndarray:
+        """Returns of ``samples`` episodes per candidate; ``rngs[i][s]`` drives each episode.
+
+        On the fast path every episode draws from its own generator what the
+        generic loop would, so the numbers are the loop's, bit for bit.
+        """
+        if not self.vectorised:
+            return super().batch(thetas, rngs)
+        t = self.check_thetas(thetas)
+        if len(rngs) != len(t) or len({len(r) for r in rngs}) > 1:
+            raise ValueError(f"need one equally long generator list per candidate ({len(t)})")
+        samples = len(rngs[0]) if rngs else 0
+        gens = [g for row in rngs for g in row]
+        draws = ContourDraws.per_episode(gens, self.engine_policy.max_taps)
+        out = self.run_batch(np.repeat(t, samples, axis=0), draws=draws)
+        return out.reshape(len(t), samples)
+
     def surface(
         self, thresholds: ArrayLike, offsets: ArrayLike, samples: int, rng: np.random.Generator
     ) -> np.ndarray:
-        """Mean return over a grid of (threshold, offset), shape (T, O)."""
+        """Mean return over a grid of (threshold, offset), shape (T, O).
+
+        All episodes draw from ``rng``: on the fast path in one engine call
+        (the numbers are then the loop's in distribution, see :meth:`returns`).
+        """
         thr, off = np.asarray(thresholds, float), np.asarray(offsets, float)
+        if samples < 1:
+            raise ValueError("samples must be >= 1")
+        if self.vectorised:
+            grid = np.stack(np.meshgrid(thr, off, indexing="ij"), axis=-1).reshape(-1, 2)
+            flat = self.run_batch(np.repeat(grid, samples, axis=0), rng)
+            return flat.reshape(thr.size, off.size, samples).mean(axis=2)
         out = np.empty((thr.size, off.size))
         for i, t in enumerate(thr):
             for j, o in enumerate(off):

@@ -20,7 +20,7 @@ from activetouch.estimators import (
     StateEstimator,
     fit_likelihood_scale,
 )
-from activetouch.policies import DecisionMaker
+from activetouch.policies import ActiveFocal, DecisionMaker
 from activetouch.policies.family import ActiveFocalFamily, PolicyContext, PolicyFamily
 from activetouch.tasks.agents import AgentFactory, HistogramAgent, KalmanAgent, ParticleAgent
 from activetouch.tasks.benches import read_curvature_bench, read_orientation_bench
@@ -429,7 +429,7 @@ class FocalPerceptionTask(Task):
         """
         return (
             self.engine is not None
-            and self.family.fast_path
+            and self.family.fast_path is ActiveFocal
             and isinstance(self.agent, AgentFactory)
             and self.agent.fast_path
             and self.quantise_moves

@@ -261,10 +261,12 @@ def check_policy_family(family: PolicyFamily, context: PolicyContext) -> None:
     for theta in corners:
         if not isinstance(family.policy(theta, context), DecisionMaker):
             _fail(name, family, "policy(theta) is a DecisionMaker")
-    if family.fast_path:
-        t, f = family.engine_parameters(corners)
-        if np.shape(t) != (3,) or np.shape(f) != (3,):
-            _fail(name, family, "engine_parameters gives one threshold and focal point per row")
+    if family.fast_path is not None:
+        for theta in corners:
+            if type(family.policy(theta, context)) is not family.fast_path:
+                _fail(name, family, f"policy(theta) is the fast path's {family.fast_path.__name__}")
+        if any(np.shape(p) != (3,) for p in family.engine_parameters(corners)):
+            _fail(name, family, "engine_parameters gives one value of each parameter per row")
 
 
 def check_world(world: World, moves: Sequence[Move], seed: int = 0) -> None:

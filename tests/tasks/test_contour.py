@@ -1,13 +1,22 @@
 import numpy as np
 import pytest
 
+from activetouch.policies.contour import ContourFollower
+from activetouch.tasks import contour_batch
 from activetouch.tasks.contour import ContourTask, ContourWorld
+from activetouch.tasks.contour_batch import ContourDraws
 from activetouch.tasks.replay import ReplayWorld
+from activetouch.tasks.task import Task
 
 
 @pytest.fixture(scope="module")
 def contour():
     return ContourTask(iterations=20)
+
+
+@pytest.fixture(scope="module")
+def short(contour):
+    return ContourTask(iterations=4, data=contour.orientation.data)
 
 
 def test_world_maps_cartesian_positions_to_edge_states():
@@ -54,3 +63,77 @@ def test_bad_theta(contour):
         contour.episode([0.5], np.random.default_rng(0))
     with pytest.raises(ValueError, match="non-negative"):
         ContourTask(a=-1.0, data=contour.orientation.data)
+
+
+def generators(n, samples, seed):
+    return [[np.random.default_rng([seed, i, s]) for s in range(samples)] for i in range(n)]
+
+
+def test_the_engine_gives_the_generic_loops_returns_exactly(short):
+    """ContourFamily declares the contour follower as its fast path: with one generator per
+    episode the engine draws what run_episode draws, so every return is the same number."""
+    task = short
+    assert task.vectorised and task.family.fast_path is ContourFollower
+    rng = np.random.default_rng(0)
+    thetas = np.c_[rng.uniform(0.05, 0.95, 30), rng.uniform(-45, 45, 30)]
+    fast = task.batch(thetas, generators(30, 2, 1))
+    loop = Task.batch(task, thetas, generators(30, 2, 1))
+    np.testing.assert_array_equal(fast, loop)
+    # the screened fast arithmetic and the exact (log-space) one agree on the same draws
+    gens = [g for row in generators(30, 2, 1) for g in row]
+    draws = ContourDraws.per_episode(gens, task.engine_policy.max_taps)
+    t = np.repeat(thetas, 2, axis=0)
+    exact = task.engine.run(t[:, 0], t[:, 1], task.engine_policy, draws=draws, exact=True)
+    np.testing.assert_array_equal(exact.returns(task.a, task.b, task.g), fast.ravel())
+
+
+def test_unsure_episodes_are_rerun_exactly(short, monkeypatch):
+    """Episodes whose fast marginals come near a threshold or a tie take the exact arithmetic:
+    with a slack that doubts every decision, all are rerun and the numbers do not change."""
+    task = short
+    rng = np.random.default_rng(2)
+    thetas = np.c_[rng.uniform(0.05, 0.95, 12), rng.uniform(-45, 45, 12)]
+    loop = Task.batch(task, thetas, generators(12, 1, 3))
+    monkeypatch.setattr(contour_batch, "SLACK", 2.0)
+    gens = [g for row in generators(12, 1, 3) for g in row]
+    draws = ContourDraws.per_episode(gens, task.engine_policy.max_taps)
+    batch = task.engine.run(thetas[:, 0], thetas[:, 1], task.engine_policy, draws=draws)
+    assert batch.rerun.all()
+    np.testing.assert_array_equal(batch.returns(task.a, task.b, task.g), loop.ravel())
+
+
+def test_sharp_likelihoods_take_the_exact_arithmetic(contour):
+    """A likelihood 300 times sharper could drive the fast path's probabilities out of a
+    double's range within a correction sequence: every episode then runs in log space."""
+    sharp = ContourTask(iterations=2, data=contour.orientation.data, likelihood_scale=300.0)
+    assert sharp.engine.span * sharp.max_corrections > 650
+    thetas = np.array([[0.5, 0.0], [0.9, 20.0], [0.2, -30.0]])
+    fast = sharp.batch(thetas, generators(3, 2, 4))
+    np.testing.assert_array_equal(fast, Task.batch(sharp, thetas, generators(3, 2, 4)))
+
+
+def test_one_generator_gives_the_loops_returns_in_distribution(short):
+    """returns(thetas, rng) draws every episode from one generator in the engine's order, not
+    the loop's: the same returns in distribution (means within 4 standard errors, 1,500
+    episodes each, against the per-episode draws that equal the loop's exactly)."""
+    theta = np.tile([0.6, 5.0], (1500, 1))
+    one = short.returns(theta, np.random.default_rng(5))
+    per = short.batch(theta[:1], generators(1, 1500, 6))[0]
+    se = np.hypot(one.std(ddof=1), per.std(ddof=1)) / np.sqrt(1500)
+    assert abs(one.mean() - per.mean()) < 4 * se
+    assert one.std() > 0
+
+
+class OwnPolicy(ContourTask):
+    def policy(self, theta):
+        return super().policy(theta)
+
+
+def test_overridden_parts_run_the_generic_loop(short):
+    own = OwnPolicy.__new__(OwnPolicy)
+    own.__dict__.update(short.__dict__)
+    assert not own.vectorised
+    with pytest.raises(ValueError, match="no vectorised engine"):
+        own.run_batch([[0.5, 0.0]])
+    loop = own.batch([[0.5, 0.0]], generators(1, 2, 9))
+    np.testing.assert_array_equal(loop, short.batch([[0.5, 0.0]], generators(1, 2, 9)))

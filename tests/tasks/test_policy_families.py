@@ -93,7 +93,7 @@ def test_the_fast_path_needs_whole_cell_moves():
 class Undeclared(ActiveFocalFamily):
     """ActiveFocal's policies without the declaration: the generic loop runs them."""
 
-    fast_path = False
+    fast_path = None
 
 
 def test_an_undeclared_family_runs_the_generic_loop(curvature):
