@@ -8,18 +8,17 @@ episode). Treating inferences as actions is the simplification of section 3.1.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-
-import numpy as np
 
 
 def _frozen_floats(values: Mapping[str, float], what: str) -> Mapping[str, float]:
     out = {}
     for name, v in values.items():
         f = float(v)
-        if not np.isfinite(f):
+        if not math.isfinite(f):
             raise ValueError(f"{what} for {name!r} must be finite, got {v}")
         out[str(name)] = f
     return MappingProxyType(out)

@@ -19,8 +19,11 @@ Pin BLAS to one thread (OPENBLAS_NUM_THREADS=1) for the figures in docs/benchmar
 
 from __future__ import annotations
 
+import argparse
+import hashlib
 import os
 import platform
+import subprocess
 import sys
 import time
 
@@ -76,15 +79,31 @@ def reference_surface(task: CurvatureTask, grid: np.ndarray, samples: int, seed:
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", choices=("contour", "loop"), help="one group of figures")
+    parser.add_argument(
+        "--loop-reference",
+        metavar="DIR",
+        help="time the generic loop beside the activetouch package under DIR as well",
+    )
+    parser.add_argument("--loop-case", type=int, help=argparse.SUPPRESS)  # a reference round
+    args = parser.parse_args()
+    if args.loop_case is not None:
+        rate, digest = loop_case(CurvatureTask(c=0.1), args.loop_case)
+        print(rate, digest)
+        return
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} cores, "
         f"python {platform.python_version()}, load average {os.getloadavg()[0]:.1f}, "
         f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}"
     )
-    if "--contour" in sys.argv:  # the contour figures only
+    if args.only == "contour":
         contour_rates(ContourTask(), episodes=2000, loop_episodes=20)
         return
     task, t_ready = timed(lambda: CurvatureTask(c=0.1))
+    if args.only == "loop":
+        loop_rates(task, args.loop_reference)
+        return
     print(f"curvature task ready in {t_ready:.1f} s (cached data)")
     rng = np.random.default_rng(0)
     n = 50_000
@@ -111,10 +130,63 @@ def main() -> None:
         f"{s.argmax()[0]:.2f}, focal {s.argmax()[1]:.1f} mm)"
     )
 
-    m = 2000
-    _, t_loop = timed(lambda: [task.episode([0.35, -20.0], rng) for _ in range(m)])
-    print(f"generic loop (run_episode): {m / t_loop:,.0f} episodes/s")
+    loop_rates(task, reference=None)
     contour_rates(ContourTask(), episodes=2000, loop_episodes=20)
+
+
+LOOP_CASES = (("at (0.35, -20 mm)", 1000), ("over the parameter box", 300))
+"""The generic loop's cases: policies and episodes per round."""
+
+
+def loop_case(task: CurvatureTask, case: int) -> tuple[float, str]:
+    """Episodes/s of one round of a generic-loop case, and a digest of its episodes."""
+    m = LOOP_CASES[case][1]
+    rng = np.random.default_rng(9)
+    lo, hi = task.param_bounds
+    thetas = np.tile([0.35, -20.0], (m, 1)) if case == 0 else lo + (hi - lo) * rng.random((m, 2))
+    eps, t = timed(
+        lambda: [task.episode(th, np.random.default_rng([9, i])) for i, th in enumerate(thetas)]
+    )
+    seen = [
+        (e.taps, e.decision.estimate["object"], [s.probability["object"] for s in e.states])
+        for e in eps
+    ]
+    return m / t, hashlib.sha256(repr(seen).encode()).hexdigest()[:12]
+
+
+def loop_rates(task: CurvatureTask, reference: str | None, rounds: int = 3) -> None:
+    """The generic loop (run_episode) on the curvature task, episodes/s.
+
+    With ``reference`` (a directory holding another checkout's ``activetouch``
+    package, e.g. ``git archive`` of the commit before a change), the same
+    rounds run alternately in a subprocess importing that package, and the
+    medians are compared; the episodes' digests must agree.
+    """
+    for case, (label, _) in enumerate(LOOP_CASES):
+        here, there, digests = [], [], set()
+        for _ in range(rounds):
+            rate, digest = loop_case(task, case)
+            here.append(rate)
+            digests.add(digest)
+            if reference is not None:
+                env = {**os.environ, "PYTHONPATH": reference}
+                out = subprocess.run(
+                    [sys.executable, __file__, "--loop-case", str(case)],
+                    env=env,
+                    capture_output=True,
+                    text=True,
+                    check=True,
+                ).stdout.split()
+                there.append(float(out[0]))
+                digests.add(out[1])
+        line = f"generic loop (run_episode), {label}: {np.median(here):,.0f} episodes/s"
+        if reference is not None:
+            ratio = np.median(here) / np.median(there)
+            line += (
+                f" (reference {np.median(there):,.0f}, x{ratio:.2f}; "
+                f"identical: {len(digests) == 1})"
+            )
+        print(line + f" (median of {rounds}, load {os.getloadavg()[0]:.1f})")
 
 
 def contour_rates(task: ContourTask, episodes: int, loop_episodes: int) -> None:

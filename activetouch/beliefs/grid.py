@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -74,11 +76,20 @@ class GridAxis:
         return np.where(np.abs(v - left) <= np.abs(right - v), idx - 1, idx).astype(np.intp)
 
 
-def _logsumexp(a: np.ndarray) -> float:
-    m = np.max(a)
-    if not np.isfinite(m):
+@functools.cache
+def _other_axes(ndim: int) -> tuple[tuple[int, ...], ...]:
+    """For every axis, the others (the axes its marginal sums over)."""
+    return tuple(tuple(j for j in range(ndim) if j != i) for i in range(ndim))
+
+
+def _logsumexp(a: np.ndarray, m: float | None = None) -> float:
+    """``log(sum(exp(a)))``; ``m`` is ``a.max()`` when the caller has it already."""
+    if m is None:
+        m = a.max()
+    if not math.isfinite(m):
         return float(m)
-    return float(m + np.log(np.sum(np.exp(a - m))))
+    # np.add.reduce is what ndarray.sum calls, without its Python wrapper
+    return float(m + np.log(np.add.reduce(np.exp(a - m), axis=None)))
 
 
 class GridBelief:
@@ -120,6 +131,7 @@ class GridBelief:
         self._axes = axes
         self._names = tuple(names)
         self.shape = tuple(len(a) for a in axes)
+        self._others = _other_axes(len(axes))
         if log_prob is None:
             self._log = np.full(self.shape, -np.log(self.size))
         else:
@@ -142,7 +154,7 @@ class GridBelief:
     @property
     def size(self) -> int:
         """Number of grid cells."""
-        return int(np.prod(self.shape))
+        return math.prod(self.shape)
 
     def axis(self, name: str) -> GridAxis:
         """The axis called ``name``; ``ValueError`` if there is none."""
@@ -161,6 +173,7 @@ class GridBelief:
         """An independent copy."""
         out = GridBelief.__new__(GridBelief)
         out._axes, out._names, out.shape = self._axes, self._names, self.shape
+        out._others = self._others
         out._log = self._log.copy()
         return out
 
@@ -214,8 +227,13 @@ class GridBelief:
         marginal posterior of the "what" variable.
         """
         est, prob = {}, {}
-        for name in self._names:
-            est[name], prob[name] = self.marginal_map(name)
+        # every marginal from one exp(log - max), the array marginal() computes for each
+        e = np.exp(self._log - self._log.max())
+        for axis, name, others in zip(self._axes, self._names, self._others, strict=True):
+            p = np.add.reduce(e, axis=others) if others else e  # = e.sum(axis=others)
+            p = p / np.add.reduce(p, axis=None)
+            k = int(p.argmax())
+            est[name], prob[name] = float(axis.values[k]), float(p[k])
         return AgentState(est, prob, step)
 
     # -- operations --------------------------------------------------------
@@ -239,13 +257,15 @@ class GridBelief:
                 )
         self._check_log_array(ll, "log-likelihood")
         new = self._log + ll
-        if not np.any(np.isfinite(new)):
+        top = new.max()
+        # neither term holds NaN or +inf, so no finite cell means a largest cell of -inf
+        if top == -np.inf:
             raise ValueError(
                 "the observation has zero likelihood under every state with non-zero "
                 "belief; the belief cannot be updated"
             )
         self._log = new
-        self._normalise()
+        self._normalise(top)
 
     def shift(self, name: str, delta: float) -> None:
         """Deterministic translation along one axis, in place (Table 3.2 motion model).
@@ -295,13 +315,15 @@ class GridBelief:
     def _check_log_array(self, a: np.ndarray, what: str) -> None:
         if a.shape != self.shape:
             raise ValueError(f"{what} has shape {a.shape}; expected {self.shape}")
+        if np.isfinite(a.sum()):  # no NaN and no infinity anywhere: the usual case, one pass
+            return
         if np.any(np.isnan(a)):
             raise ValueError(f"{what} contains NaN")
         if np.any(a == np.inf):
             raise ValueError(f"{what} contains +inf")
 
-    def _normalise(self) -> None:
-        z = _logsumexp(self._log)
+    def _normalise(self, top: float | None = None) -> None:
+        z = _logsumexp(self._log, top)
         if not np.isfinite(z):
             raise ValueError("belief has no finite mass; every cell is impossible")
         self._log -= z

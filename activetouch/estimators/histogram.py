@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -54,7 +55,7 @@ class HistogramFilter(StateEstimator):
         motion_model: MotionModel | None = None,
     ) -> None:
         self.axes = tuple(axes)
-        size = int(np.prod([len(a) for a in self.axes]))
+        size = math.prod(len(a) for a in self.axes)
         if observation_model.n_states is None:
             raise ValueError("a histogram filter needs a discrete observation model")
         if observation_model.n_states != size:
@@ -64,12 +65,13 @@ class HistogramFilter(StateEstimator):
             )
         self.observation_model = observation_model
         self.motion_model = motion_model or Translation(self.axes[0].name)
-        self._belief = GridBelief(self.axes)
+        self._prior = GridBelief(self.axes)
+        self._belief = self._prior.copy()
         self._steps = 0
 
     def reset(self, rng: np.random.Generator | None = None) -> None:
         check_generator(rng, type(self).__name__)
-        self._belief = GridBelief(self.axes)
+        self._belief = self._prior.copy()
         self._steps = 0
 
     def predict(self, action: Move) -> None:

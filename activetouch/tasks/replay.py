@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import bisect
 from typing import Any
 
 import numpy as np
@@ -151,6 +152,9 @@ class ReplayWorld(World):
         starts = np.zeros(sizes.size + 1, dtype=np.intp)
         starts[1:] = np.cumsum(sizes.ravel())
         self._order, self._starts, self._sizes = order, starts, sizes.ravel()
+        self._position_list = self.positions.tolist()
+        self._group_list, self._size_list = group_of.tolist(), self._sizes.tolist()
+        self._order_list, self._start_list = order.tolist(), starts.tolist()
         self._rng: np.random.Generator | None = None
         self._x = 0.0
         self._k = 0
@@ -196,11 +200,22 @@ class ReplayWorld(World):
     def act(self, move: Move) -> ReplayTap:
         if self._rng is None:
             raise RuntimeError("reset the world before acting")
-        self._x = float(self.clip(self._x + move.get(self.where_name)))
+        x, p = self._x + move.get(self.where_name), self._position_list
+        x = x if x > p[0] else p[0]  # np.clip's comparisons, in its order
+        self._x = x if x < p[-1] else p[-1]
         return self._tap()
 
     def _tap(self) -> ReplayTap:
-        i = int(self.lookup([self._k], [self._x], [self._rng.random()])[0])
+        # lookup() for one tap in plain Python: the same comparisons and products, without
+        # a dozen array calls per tap
+        x, p = self._x, self._position_list
+        j = min(max(bisect.bisect_left(p, x), 1), len(p) - 1) if len(p) > 1 else 0
+        if j and abs(x - p[j - 1]) <= abs(p[j] - x):
+            j -= 1
+        group = self._k * self._n_groups + self._group_list[j]
+        count = self._size_list[group]
+        pick = min(int(self._rng.random() * count), count - 1)
+        i = self._order_list[self._start_list[group] + pick]
         return ReplayTap(self.features[i], i)
 
     @property

@@ -29,14 +29,16 @@ def check_thetas(
     array([[  0.5, -20. ]])
     """
     lo, hi = bounds
-    t = np.atleast_2d(np.asarray(thetas, dtype=float))
-    if t.ndim != 2 or t.shape[1] != lo.size or not np.all(np.isfinite(t)):
+    t = np.asarray(thetas, dtype=float)
+    t = t.reshape(1, -1) if t.ndim == 1 else np.atleast_2d(t)
+    if t.ndim != 2 or t.shape[1] != lo.size or not np.isfinite(t).all():
         raise ValueError(
             f"theta must be finite ({', '.join(names)}) values, got shape {np.shape(thetas)}"
         )
-    outside = np.any((t < lo - 1e-9) | (t > hi + 1e-9), axis=1)
-    if np.any(outside):
+    outside = ((t < lo - 1e-9) | (t > hi + 1e-9)).any(axis=1)
+    if outside.any():
         raise ValueError(
             f"theta {t[outside][0].tolist()} is outside the bounds {lo.tolist()}..{hi.tolist()}"
         )
-    return np.clip(t, lo, hi)
+    # np.clip's values (max, then min), without its per-call checks
+    return np.minimum(np.maximum(t, lo), hi)

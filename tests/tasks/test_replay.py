@@ -1,3 +1,5 @@
+import copy
+
 import numpy as np
 import pytest
 
@@ -79,3 +81,26 @@ def test_groups_draw_from_every_recording_of_the_group():
     split[8] = 6  # position 0.0 in cell 5 for one class, 6 for the other
     with pytest.raises(ValueError, match="every tap at one position the same label"):
         ReplayWorld(where, what, features, groups=split)
+
+
+@pytest.mark.parametrize("grouped", [False, True])
+def test_one_tap_is_the_vectorised_lookup(grouped):
+    """act() picks a recording in plain Python: the one lookup() picks from the same uniform
+    draw, at midpoints between recorded positions (ties), outside the range and elsewhere;
+    the position is clipped as np.clip clips it."""
+    positions = np.repeat([0.0, 0.4, 0.8, 1.2, 2.0], 3)
+    world = ReplayWorld(
+        np.tile(positions, 2),
+        np.repeat([0.0, 1.0], positions.size),
+        np.arange(2 * positions.size, dtype=float)[:, None],
+        groups=np.tile(positions // 1.0, 2) if grouped else None,
+    )
+    rng = np.random.default_rng(0)
+    world.reset(rng)
+    for x in np.r_[rng.uniform(-1.0, 3.0, 300), 0.2, 0.6, 1.0, 1.6, -5.0, 5.0]:
+        start, k = world.true_state["position"], int(world.true_state["object"])
+        u = copy.deepcopy(rng).random()  # the draw act() makes next
+        tap = world.act(Move({"position": x - start}))
+        moved = world.true_state["position"]
+        assert type(moved) is float and moved == float(np.clip(start + (x - start), 0.0, 2.0))
+        assert tap.index == int(world.lookup([k], [moved], [u])[0])
