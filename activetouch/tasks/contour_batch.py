@@ -128,9 +128,12 @@ class ContourEngine:
     run again with the generic loop's arithmetic (log space, in the same
     order of operations, :meth:`run` with ``exact=True``), so every episode
     is the generic loop's, bit for bit. Where a correction sequence could
-    drive a cell's probability below about ``1e-280`` (a likelihood table
-    whose rows span more than ``650 / max_corrections`` nats), all episodes
-    take the exact arithmetic.
+    drive a cell's probability out of a double's normal range (a likelihood
+    table whose rows span more than about ``590 / max_corrections`` nats,
+    :data:`_SPAN_LIMIT`), all episodes take the exact arithmetic.
+
+    Beliefs are stored cyclically along "where", so that a shift moves no
+    data: it changes the slot's offset and fills the cells it brings in.
 
     Parameters
     ----------
@@ -354,9 +357,10 @@ SLACK = 1e-9
 (both within about 1e-12 of the exact posterior): a marginal further than this from the
 threshold and from its runner-up gives both the same decision."""
 
-_SPAN_LIMIT = 650.0
-"""Nats a correction sequence's belief may span before the fast path's probabilities could
-leave the normal range of a double (about 708 nats below its largest cell)."""
+_SPAN_LIMIT = 600.0
+"""Nats a correction sequence's belief may span (its widest likelihood row times its taps,
+plus the log of the cells) before the fast path's probabilities, rescaled below a total of
+1e-20 (46 nats), could leave the normal range of a double (708 nats below 1)."""
 
 
 class _Beliefs:
@@ -432,55 +436,72 @@ def _normalised(log: np.ndarray) -> np.ndarray:
 
 
 class _ProbabilityBeliefs(_Beliefs):
-    """Probabilities, multiplied by likelihood rows: no exponential per tap.
+    """Probabilities, multiplied by likelihood rows: no exponential per tap, no copy per shift.
 
-    Marginals come from matrix products (any summation order: they are
-    screened with :data:`SLACK`). A belief is renormalised only when it
-    shifts, so that the fill of ``1 / cells`` is the uniform prior's mass as
-    in the generic loop; in between its cells stay inside a double's normal
-    range because a correction sequence spans less than :data:`_SPAN_LIMIT`
-    nats (every likelihood row lies in ``[exp(-span), 1]``).
+    Slot ``s`` keeps grid cell ``g`` of its belief at row ``(g + offset[s]) mod n``
+    of its array (cyclic along "where"): a shift changes the offset and
+    overwrites only the cells it brings in, with the uniform prior's mass
+    (``total / cells``, the belief being unnormalised), and an update
+    multiplies every row by its cell's likelihood row, read from the table
+    stored twice over so that any rotation is one window of it. Marginals
+    come from matrix products (any summation order: they are screened with
+    :data:`SLACK`). A belief is rescaled only when its total falls below
+    1e-20; since a correction sequence spans less than :data:`_SPAN_LIMIT`
+    nats (every likelihood row lies in ``[exp(-span), 1]``), every cell then
+    stays inside a double's normal range.
     """
 
     def __init__(self, table: np.ndarray, slots: int) -> None:
-        self.table, self.slots = table, slots
+        self.slots = slots
         n_where, n_what = table.shape[1:]
-        self.fill = 1.0 / (n_where * n_what)
+        self.size = n_where * n_what
+        doubled = np.concatenate([table, table], axis=1)
+        # windows[t, k] = rows k, k + 1, ... (mod n) of tap t's likelihood
+        self.windows = np.lib.stride_tricks.sliding_window_view(doubled, n_where, axis=1).transpose(
+            0, 1, 3, 2
+        )
         self.p = np.ones((slots, n_where, n_what))
-        self.rows = np.empty_like(self.p)
+        self.offset = np.zeros(slots, dtype=np.intp)
+        self.cells = np.arange(n_where)
         self.ones_where, self.ones_what = np.ones(n_where), np.ones(n_what)
-        # the borders keep the prior mass; only the middle is ever written
-        self.padded = np.full((slots, 3 * n_where, n_what), self.fill)
-        self.windows = np.lib.stride_tricks.sliding_window_view(
-            self.padded, n_where, axis=1
-        ).transpose(0, 1, 3, 2)
 
     def update(self, taps: np.ndarray) -> None:
-        m = self.p.shape[0]
-        rows = self.rows[:m]
-        np.take(self.table, taps, axis=0, out=rows, mode="clip")  # valid indices: no buffering
-        self.p *= rows
+        # stored row f holds grid cell (f - offset) mod n
+        self.p *= self.windows[taps, -self.offset % self.p.shape[1]]
 
     def marginals(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         m, n_where, n_what = self.p.shape
-        where = (self.p.reshape(-1, n_what) @ self.ones_what).reshape(m, n_where)
+        stored = (self.p.reshape(-1, n_what) @ self.ones_what).reshape(m, n_where)
+        where = stored[np.arange(m)[:, None], (self.cells + self.offset[:, None]) % n_where]
         what = self.p.transpose(0, 2, 1) @ self.ones_where
-        self.inverse = 1.0 / where.sum(axis=1)
-        where *= self.inverse[:, None]
-        what *= self.inverse[:, None]
+        self.total = where.sum(axis=1)
+        inverse = 1.0 / self.total
+        where *= inverse[:, None]
+        what *= inverse[:, None]
+        small = np.flatnonzero(self.total < 1e-20)
+        if small.size:
+            self.p[small] *= inverse[small, None, None]
+            self.total[small] = 1.0
         return where, what, _near_tie(where), _near_tie(what)
 
     def restart(self, slots: np.ndarray) -> None:
         self.p[slots] = 1.0
+        self.offset[slots] = 0
 
     def shift(self, slots: np.ndarray, cells: np.ndarray) -> None:
         n = self.p.shape[1]
-        inner = self.padded[: slots.size]
-        np.multiply(self.p[slots], self.inverse[slots, None, None], out=inner[:, n : 2 * n])
-        self.p[slots] = self.windows[np.arange(slots.size), n - np.clip(cells, -n, n)]
+        offset = (self.offset[slots] - cells) % n
+        self.offset[slots] = offset
+        # the cells that come in: 0..c-1 for a shift by c > 0, n-1 down to n+c for c < 0
+        count = np.minimum(np.abs(cells), n)
+        each = np.repeat(np.arange(slots.size), count)
+        within = np.arange(each.size) - np.repeat(np.cumsum(count) - count, count)
+        grid = np.where(cells[each] > 0, within, n - 1 - within)
+        fill = self.total[slots] / self.size
+        self.p[slots[each], (grid + offset[each]) % n] = fill[each, None]
 
     def keep(self, mask: np.ndarray) -> None:
-        self.p = self.p[mask]
+        self.p, self.offset = self.p[mask], self.offset[mask]
 
 
 def _near_tie(p: np.ndarray) -> np.ndarray:

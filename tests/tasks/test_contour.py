@@ -106,7 +106,7 @@ def test_sharp_likelihoods_take_the_exact_arithmetic(contour):
     """A likelihood 300 times sharper could drive the fast path's probabilities out of a
     double's range within a correction sequence: every episode then runs in log space."""
     sharp = ContourTask(iterations=2, data=contour.orientation.data, likelihood_scale=300.0)
-    assert sharp.engine.span * sharp.max_corrections > 650
+    assert sharp.engine.span * sharp.max_corrections > 600
     thetas = np.array([[0.5, 0.0], [0.9, 20.0], [0.2, -30.0]])
     fast = sharp.batch(thetas, generators(3, 2, 4))
     np.testing.assert_array_equal(fast, Task.batch(sharp, thetas, generators(3, 2, 4)))
