@@ -143,6 +143,23 @@ def test_built_in_policy_families(family):
     check_policy_family(family, PolicyContext(max_steps=50, where_range=(-40.0, 0.0)))
 
 
+class WrongDeclaration(ContourFamily):
+    fast_path = ActiveFocal  # its policies are contour followers
+
+
+class FlagDeclaration(ContourFamily):
+    fast_path = True  # the declaration names the policies' class, not a flag
+
+
+@pytest.mark.parametrize(
+    ("family", "rule"),
+    [(WrongDeclaration, "the fast path's ActiveFocal"), (FlagDeclaration, "DecisionMaker class")],
+)
+def test_a_fast_path_declaration_names_the_policies_class(family, rule):
+    with pytest.raises(ConformanceError, match=rule):
+        check_policy_family(family((0.05, 0.95), (-45.0, 45.0), 10.0), PolicyContext())
+
+
 def small_replay():
     positions = np.tile(np.arange(5.0), 2)
     return ReplayWorld(positions, np.repeat([0.0, 1.0], 5), np.eye(10))

@@ -121,7 +121,7 @@ class ContourEngine:
     likelihood row (tabulated once as probabilities), a restart sets the
     belief to ones, and no exponential is taken per tap. The generic loop
     keeps log probabilities and normalises with a log-sum-exp, so the two
-    marginals differ in the last bits (relative 1e-12 at most). Every
+    marginals differ in the last bits (about 1e-12 relative). Every
     decision the policy takes from them (threshold reached; MAP angle; MAP
     position) is therefore the same unless a marginal lies within
     :data:`SLACK` of the threshold or of its runner-up; such an episode is

@@ -262,6 +262,9 @@ def check_policy_family(family: PolicyFamily, context: PolicyContext) -> None:
         if not isinstance(family.policy(theta, context), DecisionMaker):
             _fail(name, family, "policy(theta) is a DecisionMaker")
     if family.fast_path is not None:
+        declared = family.fast_path
+        if not (isinstance(declared, type) and issubclass(declared, DecisionMaker)):
+            _fail(name, family, "fast_path is a DecisionMaker class or None", repr(declared))
         for theta in corners:
             if type(family.policy(theta, context)) is not family.fast_path:
                 _fail(name, family, f"policy(theta) is the fast path's {family.fast_path.__name__}")
