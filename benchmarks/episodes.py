@@ -1,6 +1,6 @@
 """Episode throughput of the tactile tasks (issues: touch data and tasks; 17, speed).
 
-Run by hand:  .venv/bin/python benchmarks/episodes.py
+Run by hand:  .venv/bin/python benchmarks/episodes.py [--only contour|loop] [--loop-reference DIR]
 Measures, once the simulated datasets and likelihood tables are cached:
 - curvature episodes per second with the vectorised histogram-filter engine
   (:class:`~activetouch.tasks.focal_batch.FocalEngine`), at a fixed policy and
@@ -10,7 +10,11 @@ Measures, once the simulated datasets and likelihood tables are cached:
 - the time of a 20 x 40 x 100-sample curvature objective surface (one engine
   call) beside the previous way (20,000-episode chunks through the reference
   engine), with the same draws and the same surface;
-- the same episodes through the generic object-oriented loop (run_episode), for scale;
+- the generic object-oriented loop (run_episode) on the curvature task, at one
+  policy and over the box; with ``--loop-reference DIR`` (another checkout's
+  package, e.g. ``git archive`` of the commit before a change) beside that
+  checkout's loop in alternating subprocess rounds, as a ratio, with the
+  episodes' digests compared;
 - contour-following episodes per second with the vectorised engine
   (:class:`~activetouch.tasks.contour_batch.ContourEngine`) beside the generic
   loop on the same per-episode draws (ratio; returns checked identical).
