@@ -3,16 +3,28 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from activetouch.beliefs import GridAxis
 from activetouch.policies import check_threshold
+from activetouch.tasks.replay import ReplayWorld
 
-if TYPE_CHECKING:
-    from activetouch.tasks.contour import ContourWorld
+
+class ContourWorld(Protocol):
+    """What the engine reads from a :class:`~activetouch.tasks.contour.ContourWorld`.
+
+    Written as a protocol so that this module does not import the task
+    module (which builds the engine).
+    """
+
+    replay: ReplayWorld
+
+    def lookup(self, xy: ArrayLike, u: ArrayLike) -> np.ndarray: ...
+
+    def start_positions(self, uniforms: ArrayLike) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)
