@@ -1,6 +1,6 @@
 """Episode throughput of the tactile tasks (issues: touch data and tasks; 17, speed).
 
-Run by hand:  .venv/bin/python benchmarks/episodes.py
+Run by hand:  .venv/bin/python benchmarks/episodes.py [--only contour|loop] [--loop-reference DIR]
 Measures, once the simulated datasets and likelihood tables are cached:
 - curvature episodes per second with the vectorised histogram-filter engine
   (:class:`~activetouch.tasks.focal_batch.FocalEngine`), at a fixed policy and
@@ -10,15 +10,25 @@ Measures, once the simulated datasets and likelihood tables are cached:
 - the time of a 20 x 40 x 100-sample curvature objective surface (one engine
   call) beside the previous way (20,000-episode chunks through the reference
   engine), with the same draws and the same surface;
-- the same episodes through the generic object-oriented loop (run_episode), for scale;
-- contour-following episodes per second.
+- the generic object-oriented loop (run_episode) on the curvature task, at one
+  policy and over the box; with ``--loop-reference DIR`` (another checkout's
+  package, e.g. ``git archive`` of the commit before a change) beside that
+  checkout's loop in alternating subprocess rounds, as a ratio, with the
+  episodes' digests compared;
+- contour-following episodes per second with the vectorised engine
+  (:class:`~activetouch.tasks.contour_batch.ContourEngine`) beside the generic
+  loop on the same per-episode draws (ratio; returns checked identical).
 Pin BLAS to one thread (OPENBLAS_NUM_THREADS=1) for the figures in docs/benchmarks.md.
 """
 
 from __future__ import annotations
 
+import argparse
+import hashlib
 import os
 import platform
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -26,6 +36,7 @@ import numpy as np
 from activetouch.tasks.contour import ContourTask
 from activetouch.tasks.focal_batch import EpisodeDraws, FocalBatch
 from activetouch.tasks.perception import CurvatureTask
+from activetouch.tasks.task import Task
 
 
 def timed(fn):
@@ -72,12 +83,31 @@ def reference_surface(task: CurvatureTask, grid: np.ndarray, samples: int, seed:
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", choices=("contour", "loop"), help="one group of figures")
+    parser.add_argument(
+        "--loop-reference",
+        metavar="DIR",
+        help="time the generic loop beside the activetouch package under DIR as well",
+    )
+    parser.add_argument("--loop-case", type=int, help=argparse.SUPPRESS)  # a reference round
+    args = parser.parse_args()
+    if args.loop_case is not None:
+        rate, digest = loop_case(CurvatureTask(c=0.1), args.loop_case)
+        print(rate, digest)
+        return
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} cores, "
         f"python {platform.python_version()}, load average {os.getloadavg()[0]:.1f}, "
         f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}"
     )
+    if args.only == "contour":
+        contour_rates(ContourTask(), episodes=2000, loop_episodes=20)
+        return
     task, t_ready = timed(lambda: CurvatureTask(c=0.1))
+    if args.only == "loop":
+        loop_rates(task, args.loop_reference)
+        return
     print(f"curvature task ready in {t_ready:.1f} s (cached data)")
     rng = np.random.default_rng(0)
     n = 50_000
@@ -104,13 +134,87 @@ def main() -> None:
         f"{s.argmax()[0]:.2f}, focal {s.argmax()[1]:.1f} mm)"
     )
 
-    m = 2000
-    _, t_loop = timed(lambda: [task.episode([0.35, -20.0], rng) for _ in range(m)])
-    print(f"generic loop (run_episode): {m / t_loop:,.0f} episodes/s")
-    contour = ContourTask()
-    k = 20
-    _, t_contour = timed(lambda: [contour.episode([0.5, 0.0], rng) for _ in range(k)])
-    print(f"contour following (50 iterations): {k / t_contour:,.1f} episodes/s")
+    loop_rates(task, reference=None)
+    contour_rates(ContourTask(), episodes=2000, loop_episodes=20)
+
+
+LOOP_CASES = (("at (0.35, -20 mm)", 1000), ("over the parameter box", 300))
+"""The generic loop's cases: policies and episodes per round."""
+
+
+def loop_case(task: CurvatureTask, case: int) -> tuple[float, str]:
+    """Episodes/s of one round of a generic-loop case, and a digest of its episodes."""
+    m = LOOP_CASES[case][1]
+    rng = np.random.default_rng(9)
+    lo, hi = task.param_bounds
+    thetas = np.tile([0.35, -20.0], (m, 1)) if case == 0 else lo + (hi - lo) * rng.random((m, 2))
+    eps, t = timed(
+        lambda: [task.episode(th, np.random.default_rng([9, i])) for i, th in enumerate(thetas)]
+    )
+    seen = [
+        (e.taps, e.decision.estimate["object"], [s.probability["object"] for s in e.states])
+        for e in eps
+    ]
+    return m / t, hashlib.sha256(repr(seen).encode()).hexdigest()[:12]
+
+
+def loop_rates(task: CurvatureTask, reference: str | None, rounds: int = 3) -> None:
+    """The generic loop (run_episode) on the curvature task, episodes/s.
+
+    With ``reference`` (a directory holding another checkout's ``activetouch``
+    package, e.g. ``git archive`` of the commit before a change), the same
+    rounds run alternately in a subprocess importing that package, and the
+    medians are compared; the episodes' digests must agree.
+    """
+    for case, (label, _) in enumerate(LOOP_CASES):
+        here, there, digests = [], [], set()
+        for _ in range(rounds):
+            rate, digest = loop_case(task, case)
+            here.append(rate)
+            digests.add(digest)
+            if reference is not None:
+                env = {**os.environ, "PYTHONPATH": reference}
+                out = subprocess.run(
+                    [sys.executable, __file__, "--loop-case", str(case)],
+                    env=env,
+                    capture_output=True,
+                    text=True,
+                    check=True,
+                ).stdout.split()
+                there.append(float(out[0]))
+                digests.add(out[1])
+        line = f"generic loop (run_episode), {label}: {np.median(here):,.0f} episodes/s"
+        if reference is not None:
+            ratio = np.median(here) / np.median(there)
+            line += (
+                f" (reference {np.median(there):,.0f}, x{ratio:.2f}; "
+                f"identical: {len(digests) == 1})"
+            )
+        print(line + f" (median of {rounds}, load {os.getloadavg()[0]:.1f})")
+
+
+def contour_rates(task: ContourTask, episodes: int, loop_episodes: int) -> None:
+    """Contour following: the engine beside the generic loop, on the same per-episode draws.
+
+    The first ``loop_episodes`` candidates also run through the generic loop
+    (``Task.batch``), and their returns are checked equal to the engine's.
+    """
+    rng = np.random.default_rng(4)
+    lo, hi = task.param_bounds
+    for label, thetas in (
+        ("over the parameter box", lo + (hi - lo) * rng.random((episodes, 2))),
+        ("at (0.5, 0 deg)", np.tile([0.5, 0.0], (episodes, 1))),
+    ):
+        gens = [[np.random.default_rng([7, i])] for i in range(episodes)]
+        fast, t_fast = timed(lambda: task.batch(thetas, gens))  # noqa: B023
+        gens = [[np.random.default_rng([7, i])] for i in range(loop_episodes)]
+        loop, t_loop = timed(lambda: Task.batch(task, thetas[:loop_episodes], gens))  # noqa: B023
+        rate, loop_rate = episodes / t_fast, loop_episodes / t_loop
+        print(
+            f"contour following (50 iterations), {label}: {rate:,.0f} episodes/s "
+            f"(generic loop {loop_rate:,.1f}, x{rate / loop_rate:.0f}; "
+            f"identical: {np.array_equal(fast[:loop_episodes], loop)})"
+        )
 
 
 if __name__ == "__main__":
