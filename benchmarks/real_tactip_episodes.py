@@ -9,7 +9,8 @@ fixed focal point; the return of the active focal policy learned by
 Bayesian optimisation against the best point of a brute-force surface.
 ``--figures DIR`` also draws the figures of docs/results.md.
 
-Usage: ``python benchmarks/real_tactip_episodes.py [--seed 0] [--figures DIR] [--json FILE]``.
+Usage: ``python benchmarks/real_tactip_episodes.py [--seed 0] [--figures DIR] [--json FILE]``;
+``--redraw-surface docs/figures/real_tactip/surface.json`` redraws the surface from its numbers.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import argparse
 import itertools
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -286,24 +288,46 @@ def draw_figures(rec, task: EdgeTask, results: dict, folder: Path) -> None:
     fig.savefig(folder / "per_tap.png", dpi=110)
     plt.close(fig)
 
-    pol = results["policy"]
-    fig, ax = plt.subplots(figsize=(6, 4))
-    im = ax.imshow(np.array(pol["surface_mean"]), origin="lower", aspect="auto", cmap="viridis",
-                   extent=[pol["focal_points"][0] - 1, pol["focal_points"][-1] + 1, -0.5,
-                           len(pol["thresholds"]) - 0.5])  # fmt: skip
+    draw_surface(results["policy"], folder / "surface.png")
+    (folder / "surface.json").write_text(json.dumps(results["policy"], indent=1))
+
+
+def draw_surface(pol: dict, path: Path) -> Path:
+    """The brute-force surface with the best cell and BO's policy marked (redrawable from JSON)."""
+    from activetouch.experiments.plot_style import legend_below, pyplot, save, top_of_range
+
+    plt = pyplot()
+    mean = np.array(pol["surface_mean"])
+    scale = top_of_range(mean)
+    fig, ax = plt.subplots(figsize=(6, 4), layout="constrained")
+    im = ax.imshow(mean, origin="lower", aspect="auto", cmap="viridis", vmin=scale.vmin,
+                   vmax=scale.vmax, extent=[pol["focal_points"][0] - 1,
+                                            pol["focal_points"][-1] + 1, -0.5,
+                                            len(pol["thresholds"]) - 0.5])  # fmt: skip
     ax.set_yticks(range(len(pol["thresholds"])), [f"{t:g}" for t in pol["thresholds"]])
     ax.set_xlabel("focal point (mm across the edge)")
-    ax.set_ylabel("decision threshold")
-    fig.colorbar(im, label=f"mean return -(c T + e), c = {pol['c']:g}")
+    ax.set_ylabel("decision threshold (probability)")
+    fig.colorbar(im, extend=scale.extend,
+                 label=scale.label(f"mean return -(c T + e), c = {pol['c']:g}"))  # fmt: skip
+    rows = np.arange(len(pol["thresholds"]))
+    bt, bf = pol["surface_best_theta"]
+    ax.plot(bf, np.interp(bt, pol["thresholds"], rows), "s", ms=13, mfc="none", mec="tab:orange",
+            mew=2.5, label="best cell (brute force, 40 episodes a cell)")  # fmt: skip
     th, fp = pol["learned_theta"]
-    ax.plot(fp, np.interp(th, pol["thresholds"], np.arange(len(pol["thresholds"]))), "r*",
-            ms=12, label="learned by BO")  # fmt: skip
-    ax.legend(fontsize=7)
+    ax.plot(fp, np.interp(th, pol["thresholds"], rows), "r*", ms=12,
+            label=f"learned by BO (threshold {th:.3g})")  # fmt: skip
+    legend_below(fig, ax, ncol=2)
     ax.set_title("Brute-force surface of the active focal policy (real replay)")
-    fig.tight_layout()
-    fig.savefig(folder / "surface.png", dpi=110)
-    plt.close(fig)
+    return save(fig, path)
+
+
+def redraw_surface(saved: Path) -> Path:
+    """Redraw ``surface.png`` beside a ``surface.json`` written by ``--figures``."""
+    return draw_surface(json.loads(saved.read_text()), saved.with_suffix(".png"))
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:2] == ["--redraw-surface"]:
+        print(f"wrote {redraw_surface(Path(sys.argv[2]))}")
+    else:
+        main()
