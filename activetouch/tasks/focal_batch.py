@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -82,6 +83,12 @@ class FocalBatch:
         The true "what" value.
     start : ndarray of float
         The true starting position, mm.
+    probability : ndarray of float, shape (n, max_steps), optional
+        With ``record=True``: the marginal probability of the MAP "what"
+        class after every tap (NaN after the decision).
+    estimate : ndarray of float, shape (n, max_steps), optional
+        With ``record=True``: that MAP class's "what" value after every tap
+        (NaN after the decision).
     """
 
     taps: np.ndarray
@@ -89,6 +96,8 @@ class FocalBatch:
     decision: np.ndarray
     truth: np.ndarray
     start: np.ndarray
+    probability: np.ndarray | None = None
+    estimate: np.ndarray | None = None
 
     def returns(self, c: float) -> np.ndarray:
         """Negative Bayes risk ``-(c T + e)`` of every episode."""
@@ -148,6 +157,7 @@ class FocalEngine:
         workers: int = 1,
         draws: EpisodeDraws | None = None,
         reference: bool = False,
+        record: bool = False,
     ) -> FocalBatch:
         """One episode per (threshold, focal point) pair, many at a time.
 
@@ -171,6 +181,10 @@ class FocalEngine:
             lockstep, a padded copy of every belief per shift), kept to
             check and time the default one against; the results are the same
             bit for bit.
+        record : bool
+            Also return each episode's agent state after every tap (the MAP
+            class and its probability, :attr:`FocalBatch.probability` and
+            :attr:`FocalBatch.estimate`); the episodes are the same.
         """
         thr, foc = np.broadcast_arrays(
             np.asarray(thresholds, dtype=float), np.asarray(focal_points, dtype=float)
@@ -192,6 +206,8 @@ class FocalEngine:
         lik, world, where = self.probabilities, self.world, self.where
         args = [(world, lik, where, thr[c], foc[c], k[c], x0[c], u[c], max_steps) for c in chunks]
         engine = _run_reference if reference else _run_streamed
+        if record:
+            engine, reference = partial(_run_streamed, record=True), False
         if workers > 1:
             with ThreadPoolExecutor(workers) as pool:
                 parts = list(pool.map(lambda a: engine(*a), args))
@@ -201,10 +217,15 @@ class FocalEngine:
         decided = np.concatenate([p[1] for p in parts])
         truth = self.what.values[k]
         decision = self.what.values[decided]
-        return FocalBatch(taps, decision == truth, decision, truth, x0)
+        if not record:
+            return FocalBatch(taps, decision == truth, decision, truth, x0)
+        probability = np.concatenate([p[2] for p in parts])
+        index = np.concatenate([p[3] for p in parts])
+        estimate = np.where(index >= 0, self.what.values[np.maximum(index, 0)], np.nan)
+        return FocalBatch(taps, decision == truth, decision, truth, x0, probability, estimate)
 
 
-def _run_streamed(world, lik, where, thr, foc, k, x0, u, max_steps, slots=512):
+def _run_streamed(world, lik, where, thr, foc, k, x0, u, max_steps, slots=512, record=False):
     """Episodes streamed through a fixed set of slots: a finished episode's slot takes the next.
 
     Every operation is per episode (row), so each episode sees exactly the
@@ -212,13 +233,17 @@ def _run_streamed(world, lik, where, thr, foc, k, x0, u, max_steps, slots=512):
     shares the array; keeping the slots full removes the lockstep blocks'
     tails (a block ran as long as its slowest episode) and the per-block
     Python overhead, and buffers preallocated for the slots spare the
-    allocator a multi-megabyte temporary per step.
+    allocator a multi-megabyte temporary per step. With ``record`` it also
+    returns every step's MAP class and its probability, from the exact
+    marginal the decision reads.
     """
     n = thr.size
     taps = np.zeros(n, dtype=np.intp)
     decided = np.zeros(n, dtype=np.intp)
+    seen_p = np.full((n, max_steps), np.nan) if record else None
+    seen_k = np.full((n, max_steps), -1, dtype=np.intp) if record else None
     if n == 0:
-        return taps, decided
+        return (taps, decided, seen_p, seen_k) if record else (taps, decided)
     n_where, n_what = lik.shape[1], lik.shape[2]
     fill = 1.0 / (n_where * n_what)
     spacing, centres = where.spacing, where.values
@@ -245,11 +270,16 @@ def _run_streamed(world, lik, where, thr, foc, k, x0, u, max_steps, slots=512):
         # the "what" marginal in any summation order (a matrix product) rules out most
         # decisions; the exact one, in the reference's order, decides the rest
         near = np.matmul(belief.transpose(0, 2, 1), ones).max(axis=1) >= thr[episode] - _SLACK
+        if record:
+            near[:] = True  # every step's exact marginal is recorded
         candidates = np.flatnonzero(near | (step == max_steps))
         p_what = belief[candidates].sum(axis=1)
         best = np.argmax(p_what, axis=1)
         p_best = p_what[np.arange(candidates.size), best]
         decide = (p_best >= thr[episode[candidates]]) | (step[candidates] == max_steps)
+        if record:
+            seen_p[episode, step - 1] = p_best
+            seen_k[episode, step - 1] = best
         done = np.zeros(m, dtype=bool)
         done[candidates[decide]] = True
         taps[episode[candidates[decide]]] = step[candidates[decide]]
@@ -284,7 +314,7 @@ def _run_streamed(world, lik, where, thr, foc, k, x0, u, max_steps, slots=512):
             keep = np.ones(m, dtype=bool)
             keep[finished[fresh:]] = False
             episode, step, x, belief = episode[keep], step[keep], x[keep], belief[keep]
-    return taps, decided
+    return (taps, decided, seen_p, seen_k) if record else (taps, decided)
 
 
 _SLACK = 1e-9
