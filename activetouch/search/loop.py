@@ -217,7 +217,10 @@ def optimise(
             t0 = time.perf_counter()
             thetas = optimiser.ask()
             t1 = time.perf_counter()
-            returns = _evaluate_trial(objective, thetas, seed, t, samples, executor, workers)
+            if getattr(optimiser, "needs_curves", False):
+                returns = _evaluate_curves(objective, optimiser, thetas, seed, t, samples)
+            else:
+                returns = _evaluate_trial(objective, thetas, seed, t, samples, executor, workers)
             t2 = time.perf_counter()
             optimiser.tell(thetas, returns.mean(axis=1))
             recommendation = optimiser.recommend()
@@ -272,6 +275,32 @@ def _evaluate_trial(
             f"{trial} (theta = {thetas[i].tolist()}); returns must be finite"
         )
     return returns
+
+
+def _evaluate_curves(
+    objective: Objective,
+    optimiser: Optimiser,
+    thetas: np.ndarray,
+    seed: int,
+    trial: int,
+    samples: int,
+) -> np.ndarray:
+    """A trial for an optimiser that learns from threshold curves: episodes recorded, in process.
+
+    The objective's ``curves(thetas, rngs) -> (curves, returns)`` runs one
+    episode per generator (those of :func:`evaluate`, in candidate-major
+    order); the optimiser gets the curves, the log the returns.
+    """
+    curves_of = getattr(objective, "curves", None)
+    if not callable(curves_of):
+        raise TypeError(
+            f"{type(optimiser).__name__} learns from threshold curves; the objective "
+            f"{type(objective).__name__} has no curves(thetas, rngs) method"
+        )
+    rngs = [episode_rng(seed, trial, i, s) for i in range(len(thetas)) for s in range(samples)]
+    curves, returns = curves_of(np.repeat(thetas, samples, axis=0), rngs)
+    optimiser.observe(curves)  # type: ignore[attr-defined]
+    return np.asarray(returns, dtype=float).reshape(len(thetas), samples)
 
 
 def _result(

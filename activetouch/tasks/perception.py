@@ -32,6 +32,7 @@ from activetouch.tasks.datasets import (
 )
 from activetouch.tasks.episode import Episode, run_episode
 from activetouch.tasks.focal_batch import EpisodeDraws, FocalBatch, FocalEngine
+from activetouch.tasks.threshold_curves import ThresholdCurves, episode_curves
 from activetouch.tasks.protocols import curvature_protocol, orientation_protocol
 from activetouch.tasks.registry import TaskDefinition
 from activetouch.tasks.replay import ReplayWorld, TabulatedLikelihood
@@ -417,6 +418,16 @@ class FocalPerceptionTask(Task):
         if self.vectorised:
             return self.run_batch(thetas, rng).returns(self.c)
         return super().returns(thetas, rng)
+
+    def curves(
+        self, thetas: ArrayLike, rngs: list[np.random.Generator]
+    ) -> tuple[ThresholdCurves, np.ndarray]:
+        """One recorded episode per ``rngs[i]``: its threshold curve and its own return.
+
+        See :func:`~activetouch.tasks.threshold_curves.episode_curves`; the
+        episodes are those of :meth:`batch` with the same generators.
+        """
+        return episode_curves(self, thetas, rngs)
 
     @property
     def vectorised(self) -> bool:
