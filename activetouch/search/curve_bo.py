@@ -298,7 +298,7 @@ class ThresholdCurveBO(Optimiser):
         if self.n_observations < 2:
             return self._theta(np.full(self.others.size, 0.5), self.cap)
         mean, sd = self.posterior(c, self.fit(c))
-        width = int(round(self.margin / self.resolution))
+        width = round(self.margin / self.resolution)
         if width:
             # the mean over the window of thresholds, the window cut at the grid's ends
             kernel = np.ones(2 * width + 1)

@@ -32,12 +32,12 @@ from activetouch.tasks.datasets import (
 )
 from activetouch.tasks.episode import Episode, run_episode
 from activetouch.tasks.focal_batch import EpisodeDraws, FocalBatch, FocalEngine
-from activetouch.tasks.threshold_curves import ThresholdCurves, episode_curves
 from activetouch.tasks.protocols import curvature_protocol, orientation_protocol
 from activetouch.tasks.registry import TaskDefinition
 from activetouch.tasks.replay import ReplayWorld, TabulatedLikelihood
 from activetouch.tasks.reward import check_cost
 from activetouch.tasks.task import Task
+from activetouch.tasks.threshold_curves import ThresholdCurves, episode_curves
 from activetouch.tasks.world import World
 
 EstimatorSpec = str | Callable[["FocalPerceptionTask"], StateEstimator]
