@@ -19,7 +19,11 @@ previous trial's hyperparameters, which can keep it in one mode; the
 dissertation's other covariance, the non-stationary neural-network kernel,
 whose sigmoids suit a plateau next to a step), and one about the
 acquisition (BoTorch's noisy expected improvement, one of the criteria for
-noisy objectives of Picheny et al. 2013).
+noisy objectives of Picheny et al. 2013). Every variant reports the taps its
+100 episodes used; the last one is not BO-UCB but the optimiser of threshold
+curves (``curve-bo``, :class:`~activetouch.search.curve_bo.ThresholdCurveBO`),
+which also reports the returns of its recommendations for c = 1, 0.01, 0.001
+from the same runs.
 """
 
 from __future__ import annotations
@@ -32,8 +36,10 @@ import numpy as np
 from activetouch.experiments import TaskSpec
 from activetouch.experiments.brute_force import grid_returns
 from activetouch.search import BayesOpt, Bounds
+from activetouch.search.curve_bo import ThresholdCurveBO
 
 OPTIMUM = -0.2132
+OTHER_C = (1.0, 0.01, 0.001)
 VARIANTS = {
     "ucb": {},
     "exploit every 2nd trial": {"exploit_every": 2},
@@ -44,6 +50,7 @@ VARIANTS = {
     "every fit from the priors (no warm start)": {"cold": True},
     "the neural-network covariance (kernel='nn')": {"kernel": "nn"},
     "noisy expected improvement (BoTorch qLogNEI)": {"qnei": True},
+    "curve-bo (threshold curves, docs/results.md 4.1.7)": {"curves": True},
 }
 
 
@@ -91,25 +98,50 @@ class Variant(BayesOpt):
             self.y = y
 
 
-def one_run(variant: dict, seed: int) -> tuple[float, np.ndarray, float, float]:
+def one_run(variant: dict, seed: int) -> tuple[float, np.ndarray, float, float, int, dict]:
+    """One run: its return, lengthscales, shares of trials on the plateau and the ridge, taps.
+
+    Every episode runs through ``task.curves``, whose episodes and returns are those of
+    ``task.objective`` with the same generator, so that the taps of every variant are counted.
+    The last item holds, for curve-bo, the returns of its recommendations for the other c.
+    """
     import torch
 
     torch.set_num_threads(1)
     task = TaskSpec("curvature", {"c": 0.1}).task
-    kernel = variant.get("kernel", "se")
-    bo = Variant(Bounds(*task.param_bounds), variant, n_init=36, kernel=kernel, rng=seed)
+    bounds = Bounds(*task.param_bounds)
+    if variant.get("curves"):
+        bo = ThresholdCurveBO(bounds, rng=seed, cost=task.c)
+    else:
+        kernel = variant.get("kernel", "se")
+        bo = Variant(bounds, variant, n_init=36, kernel=kernel, rng=seed)
     rng = np.random.default_rng(1000 + seed)
+    taps = 0
     for _ in range(100):
         x = bo.ask()
-        bo.tell(x, np.array([task.objective(x[0], rng)]))
+        curves, returns = task.curves(x, [rng])
+        taps += int(curves.taps.sum())
+        if variant.get("curves"):
+            bo.observe(curves)
+        bo.tell(x, returns)
     rec = bo.recommend()
     value = float(grid_returns(task, rec[None, :], 5000, np.random.default_rng(7))[0].mean())
     plateau = float(np.mean(bo.X[:, 0] < 0.2))
     ridge = float(
         np.mean((bo.X[:, 0] > 0.28) & (bo.X[:, 0] < 0.48) & (bo.X[:, 1] > -28) & (bo.X[:, 1] < -14))
     )
-    # the input lengthscales: the last two before the noise (the nn kernel's bias comes first)
-    return value, np.array(bo._hyper[-3:-1]), plateau, ridge
+    by_c = {}
+    if variant.get("curves"):
+        for c in OTHER_C:
+            other = TaskSpec("curvature", {"c": c}).task
+            theta = bo.recommend(c=c)[None, :]
+            by_c[c] = float(grid_returns(other, theta, 5000, np.random.default_rng(7))[0].mean())
+        # the GP over the focal point: its one lengthscale, for both columns
+        lengthscales = np.repeat(bo.fit().covar_module.lengthscale.flatten()[0].item(), 2)
+    else:
+        # the input lengthscales: the last two before the noise (the nn kernel's bias first)
+        lengthscales = np.array(bo._hyper[-3:-1])
+    return value, lengthscales, plateau, ridge, taps, by_c
 
 
 def main() -> None:
@@ -127,10 +159,17 @@ def main() -> None:
             values = np.array([r[0] for r in res])
             ls = np.array([r[1] for r in res])
             short = OPTIMUM - values
+            by_c = "".join(
+                f"; c = {c}: mean return {np.mean([r[5][c] for r in res]):.4f}"
+                for c in OTHER_C
+                if res[0][5]
+            )
             print(
                 f"{name}: within 5% {int(np.sum(short <= 0.05 * abs(OPTIMUM)))}, "
                 f"10% {int(np.sum(short <= 0.1 * abs(OPTIMUM)))} of {args.runs}; "
-                f"mean return {values.mean():.3f}; lengthscales (threshold, focal point) "
+                f"mean return {values.mean():.4f}, worst {values.min():.4f}; "
+                f"taps per run {np.mean([r[4] for r in res]):.0f}{by_c}; "
+                f"lengthscales (threshold, focal point) "
                 f"median {np.median(ls[:, 0]):.2f}, {np.median(ls[:, 1]):.2f}; trials on the "
                 f"plateau {np.mean([r[2] for r in res]):.0%}, on the ridge "
                 f"{np.mean([r[3] for r in res]):.0%}",

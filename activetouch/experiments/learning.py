@@ -21,8 +21,10 @@ from activetouch.experiments.run_directory import RunDirectory, load_config
 from activetouch.experiments.task_spec import TaskSpec
 from activetouch.search import Bounds, SearchResult, make_optimiser, optimise
 from activetouch.search.loop import log_header
+from activetouch.search.registry import optimiser_class
 from activetouch.search.trial_log import TrialLog
 from activetouch.tasks.task import Task
+from activetouch.tasks.threshold_curves import check_threshold_independent
 from activetouch.threads import limited_threads, one_thread_in_workers
 
 __all__ = ["LearnSummary", "RunResult", "learn", "learning_config", "load_config"]
@@ -344,6 +346,10 @@ def _optimiser(spec: TaskSpec, config: dict[str, Any], run: int):
     options = dict(config["options"])
     if config["optimiser"].startswith("bayes"):
         options.setdefault("n_init", config["init"])
+    if getattr(optimiser_class(config["optimiser"]), "needs_curves", False):
+        # an optimiser of threshold curves chooses for the task's cost and threshold
+        options.setdefault("cost", spec.task.c)
+        options.setdefault("threshold_index", check_threshold_independent(spec.task.family))
     bounds = Bounds(*spec.task.param_bounds)
     return make_optimiser(config["optimiser"], bounds, rng=_seed(config["seed"], run, 0), **options)
 

@@ -100,5 +100,9 @@ class TaskSpec:
         """The task's vectorised path (``batch`` of the perception tasks)."""
         return self.task.batch(thetas, rngs)
 
+    def curves(self, thetas: np.ndarray, rngs: list[np.random.Generator]) -> tuple[Any, np.ndarray]:
+        """The task's recorded episodes (``curves`` of the perception tasks)."""
+        return self.task.curves(thetas, rngs)
+
     def __repr__(self) -> str:
         return repr(self.task)

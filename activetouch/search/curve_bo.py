@@ -36,6 +36,7 @@ from activetouch.search.optimiser import (
     check_int,
     check_positive,
 )
+from activetouch.threads import limited_threads
 
 if TYPE_CHECKING:
     from botorch.models import SingleTaskGP
@@ -150,6 +151,8 @@ class ThresholdCurveBO(Optimiser):
         self.curve_data: dict[str, Any] | None = None
         self._curves: ThresholdCurves | None = None
         self._staged: ThresholdCurves | None = None
+        # the last fit, keyed by (episodes, c): ask and recommend of one trial share it
+        self._model: tuple[tuple[int, float], SingleTaskGP] | None = None
         self._design = self._initial_design()
         self._candidates = self._candidate_set()
 
@@ -195,7 +198,7 @@ class ThresholdCurveBO(Optimiser):
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         super().load_state_dict(state)
-        self._curves, self._staged = None, None
+        self._curves, self._staged, self._model = None, None, None
 
     # -- design -------------------------------------------------------------
     def _initial_design(self) -> np.ndarray:
@@ -251,6 +254,9 @@ class ThresholdCurveBO(Optimiser):
         from gpytorch.mlls import ExactMarginalLogLikelihood
 
         c = self.cost if c is None else c
+        key = (self.n_observations, float(c))
+        if self._model is not None and self._model[0] == key:
+            return self._model[1]
         curves = self.curves
         if curves is None or curves.n < 2:
             raise ValueError("the curve model needs at least two episodes")
@@ -260,9 +266,10 @@ class ThresholdCurveBO(Optimiser):
         best = int(np.argmax(returns.mean(axis=0)))
         x = torch.as_tensor(self._unit_others(), dtype=torch.float64)
         y = torch.as_tensor(np.hstack([taps, error]), dtype=torch.float64)
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), limited_threads(1), torch.random.fork_rng():
             # outputs constant over the episodes (every episode one tap at a low threshold)
             warnings.simplefilter("ignore", InputDataWarning)
+            torch.manual_seed(self.n_observations)
             single = SingleTaskGP(
                 x,
                 torch.as_tensor(returns[:, [best]], dtype=torch.float64),
@@ -275,6 +282,7 @@ class ThresholdCurveBO(Optimiser):
             model.likelihood.noise_covar.raw_noise[:] = single.likelihood.noise_covar.raw_noise
             model.mean_module.raw_constant.zero_()
         model.eval()
+        self._model = (key, model)
         return model
 
     def posterior(
@@ -284,9 +292,11 @@ class ThresholdCurveBO(Optimiser):
         import torch
 
         model = self.fit() if model is None else model
-        with torch.no_grad():
-            post = model.posterior(torch.as_tensor(self._candidates, dtype=torch.float64))
-            mean, var = post.mean.numpy(), post.variance.numpy()
+        # each candidate its own batch: marginal variances without the joint covariance
+        points = torch.as_tensor(self._candidates[:, None, :], dtype=torch.float64)
+        with torch.no_grad(), limited_threads(1):
+            post = model.posterior(points)
+            mean, var = post.mean[:, 0].numpy(), post.variance[:, 0].numpy()
         m = self.thresholds.size
         r_mean = -(c * mean[:, :m] + mean[:, m:])
         r_sd = np.sqrt(c**2 * var[:, :m] + var[:, m:])

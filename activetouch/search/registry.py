@@ -42,8 +42,19 @@ _BUILTIN: dict[str, tuple[str, str, dict[str, Any]]] = {
     "cmaes": ("cmaes", "CMAES", {}),
 }
 
-#: Every built-in name, in a stable order.
+#: Every built-in name of a plain ask/tell optimiser (it learns from returns alone), in a
+#: stable order.
 OPTIMISERS: tuple[str, ...] = tuple(_BUILTIN)
+
+# built-in optimisers that learn from each episode's threshold curve
+# (:class:`~activetouch.search.curve_bo.ThresholdCurveBO`): they need a task with
+# ``curves()`` and a threshold-independent family, so the generic contract checks skip them
+_STRUCTURED: dict[str, tuple[str, str, dict[str, Any]]] = {
+    "curve-bo": ("curve_bo", "ThresholdCurveBO", {}),
+}
+
+#: Built-in names of optimisers that learn from threshold curves.
+CURVE_OPTIMISERS: tuple[str, ...] = tuple(_STRUCTURED)
 
 
 def entry_points(group: str) -> Any:
@@ -80,7 +91,7 @@ def register_optimiser(
         raise ValueError(f"an optimiser name is non-empty and has no ':', got {name!r}")
     if not callable(factory):
         raise TypeError(f"factory must be callable, got {type(factory).__name__}")
-    if (name in _BUILTIN or name in _USER) and not replace:
+    if (name in _BUILTIN or name in _STRUCTURED or name in _USER) and not replace:
         raise ValueError(f"an optimiser named {name!r} is already registered")
     _USER[name] = (factory, dict(fixed))
 
@@ -96,19 +107,19 @@ def _load_entry_points() -> None:
         return
     _entry_points_loaded = True
     for point in entry_points(group=ENTRY_POINT_GROUP):
-        if point.name not in _BUILTIN and point.name not in _USER:
+        if point.name not in _BUILTIN and point.name not in _STRUCTURED and point.name not in _USER:
             _USER[point.name] = (point.load(), {})
 
 
 def optimiser_names() -> tuple[str, ...]:
     """Every name :func:`make_optimiser` accepts: built-in, registered and installed."""
     _load_entry_points()
-    return OPTIMISERS + tuple(_USER)
+    return OPTIMISERS + CURVE_OPTIMISERS + tuple(_USER)
 
 
 def _resolve(name: str) -> tuple[OptimiserFactory, dict[str, Any]]:
-    if name in _BUILTIN:
-        module, cls, fixed = _BUILTIN[name]
+    if name in _BUILTIN or name in _STRUCTURED:
+        module, cls, fixed = {**_BUILTIN, **_STRUCTURED}[name]
         return getattr(importlib.import_module(f"activetouch.search.{module}"), cls), fixed
     _load_entry_points()
     if name in _USER:
