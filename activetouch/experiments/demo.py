@@ -1,4 +1,4 @@
-"""The main job of ``make demo``: learn the curvature policy with BO-UCB and check it."""
+"""The main job of ``make demo``: learn the curvature policy from threshold curves and check it."""
 
 from __future__ import annotations
 
@@ -16,6 +16,8 @@ from activetouch.experiments.run_directory import check_output_directory
 from activetouch.experiments.task_spec import TaskSpec
 
 DEMO_FILES = ("config.json", "summary.json", "run-00.jsonl")
+DEMO_OPTIMISER = "curve-bo"
+PARETO_COSTS = (1.0, 0.1, 0.01, 0.001)
 
 
 def run_demo(
@@ -25,15 +27,19 @@ def run_demo(
 
     Builds (or loads from the cache) the simulated curvature data, finds the
     brute-force optimum of the active focal policy at ``c = 0.1``, learns the
-    policy with Bayesian optimisation (UCB, 36 initial + 64 trials, one
-    episode per trial), estimates the learned policy's return on fresh
-    episodes, prints a short comparison and writes the plots to ``out``.
+    policy with :class:`~activetouch.search.curve_bo.ThresholdCurveBO` (100
+    trials, one episode each, every episode's whole threshold curve used),
+    estimates the learned policy's return on fresh episodes, prints a short
+    comparison, the taps used and the same run's policies for other costs
+    per tap, and writes the plots (the Pareto front ``pareto.png`` among
+    them) to ``out``.
 
     Returns
     -------
     dict
         The figures printed: optimum, recommendation, their returns, the
-        ratio and whether the learned policy is within 5% of the optimum.
+        ratio, whether the learned policy is within 5% of the optimum, and
+        the taps learning used.
     """
     out = check_output_directory(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -59,10 +65,9 @@ def run_demo(
     results: list = []
     summary = learn(
         spec,
-        "bayes-ucb",
+        DEMO_OPTIMISER,
         out,
         trials=100,
-        init=36,
         samples=1,
         runs=1,
         seed=seed,
@@ -71,8 +76,13 @@ def run_demo(
         results=results,
     )
     run = summary.runs[0]
+    learnt = results[0].optimiser
+    taps = int(learnt.curves.taps.sum())
     learning = time.perf_counter() - t0
-    echo(f"Bayesian optimisation (UCB, 36 + 64 single-episode trials): {learning:.1f} s")
+    echo(
+        f"BO over the focal point with threshold curves (curve-bo, 100 single episodes, "
+        f"{taps} taps): {learning:.1f} s"
+    )
 
     ratio = run.estimated_return / optimum.value
     within = bool(optimum.within([run.estimated_return])[0])
@@ -83,15 +93,26 @@ def run_demo(
         f"{optimum.value:>10.3f}"
     )
     echo(
-        f"{'BO-UCB, 100 trials':26}{run.recommendation[0]:>10.3f}{run.recommendation[1]:>12.1f}"
-        f"{run.estimated_return:>10.3f}"
+        f"{'curve-bo, 100 episodes':26}{run.recommendation[0]:>10.3f}"
+        f"{run.recommendation[1]:>12.1f}{run.estimated_return:>10.3f}"
     )
     echo("")
     verdict = "within" if within else "NOT within"
     echo(
         f"the learned policy's return is {ratio:.3f} x the optimum's: {verdict} 5% of the "
-        f"brute-force optimum (returns from 20,000 and 10,000 fresh episodes)"
+        f"brute-force optimum (returns from 20,000 and 10,000 fresh episodes); "
+        f"learning used {taps} taps"
     )
+    thetas, t_all, e_all = learnt.tradeoff()
+    echo("")
+    echo("the same run's policy for other costs per tap (model's expected taps and error):")
+    for c in PARETO_COSTS:
+        theta = learnt.recommend(c=c)
+        i = int(np.argmin(np.abs(thetas - theta).sum(axis=1)))
+        echo(
+            f"  c = {c:<6g} threshold {theta[0]:.2f}, focal point {theta[1]:6.1f} mm: "
+            f"{t_all[i]:5.2f} taps, error rate {e_all[i]:.3f}"
+        )
 
     plots.surface(
         optimum.grid,
@@ -100,19 +121,19 @@ def run_demo(
         mark=optimum.theta,
         optimum_value=optimum.value,
         points=results[0].thetas,
-        title="curvature, c = 0.1: mean return and BO trials",
+        title="curvature, c = 0.1: mean return and the episodes' focal points (cap 0.6)",
     )
-    plots.response_surface(
-        results[0].optimiser,
-        grid,
-        out / "response-surface.png",
-        title="GP posterior mean after 100 trials",
+    plots.pareto(
+        learnt,
+        out / "pareto.png",
+        costs=PARETO_COSTS,
+        title="curvature: the trade-off learnt from one run of 100 episodes",
     )
     plots.convergence(
         results[0],
         list(task.param_names),
         out / "convergence.png",
-        title="BO-UCB on curvature, c = 0.1",
+        title="curve-bo on curvature, c = 0.1",
     )
     echo(f"plots and trial log in {out}/")
     return {
@@ -122,4 +143,5 @@ def run_demo(
         "return": run.estimated_return,
         "ratio": ratio,
         "within_5_percent": bool(within),
+        "taps": taps,
     }

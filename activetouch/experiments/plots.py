@@ -311,6 +311,65 @@ def response_surface(
     )
 
 
+def pareto(
+    optimiser,
+    path: str | os.PathLike,
+    costs: tuple[float, ...] = (1.0, 0.1, 0.01, 0.001),
+    title: str = "",
+) -> Path:
+    """Expected taps against error rate along the learnt Pareto front, the best policy per c marked.
+
+    ``optimiser`` is a :class:`~activetouch.search.curve_bo.ThresholdCurveBO`
+    after a run: the front is its model's (posterior means), and the marked
+    points are its recommendations :meth:`recommend(c)` for each ``c`` of
+    ``costs``, at the taps and error rate its model expects there.
+    """
+    thetas, taps, error = optimiser.pareto_front()
+    every, t_all, e_all = optimiser.tradeoff()
+    marks = []
+    for c in costs:
+        theta = optimiser.recommend(c=c)
+        i = int(np.argmin(np.abs(every - theta).sum(axis=1)))
+        marks.append(
+            {"c": c, "theta": theta.tolist(), "taps": float(t_all[i]), "error": float(e_all[i])}
+        )
+    data = {
+        "figure": "pareto",
+        "title": title,
+        "taps": taps.tolist(),
+        "error": error.tolist(),
+        "thetas": thetas.tolist(),
+        "marks": marks,
+        "param_names": ["threshold", "focal_point"],
+    }
+    return _write(path, data)
+
+
+def _draw_pareto(data: Data):
+    plt = style.pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    taps, error = np.asarray(data["taps"]), np.asarray(data["error"])
+    ax.plot(taps, error, "-", color="0.4", lw=1.2, label="Pareto front (GP posterior means)")
+    markers = ["o", "s", "^", "D", "v", "P"]
+    for k, mark in enumerate(data["marks"]):
+        thr, foc = mark["theta"][:2]
+        ax.plot(
+            mark["taps"],
+            mark["error"],
+            markers[k % len(markers)],
+            ms=8,
+            label=f"c = {mark['c']:g}: threshold {thr:.2f}, focal point {foc:.1f} mm",
+        )
+    ax.set_xlabel("expected decision time (taps)")
+    ax.set_ylabel("expected error rate (probability)")
+    ax.set_xscale("log")
+    ax.set_ylim(bottom=0.0)
+    if data.get("title"):
+        ax.set_title(data["title"])
+    style.legend_outside(ax)
+    return fig
+
+
 def noise_levels(
     task,
     threshold: float,
@@ -411,6 +470,7 @@ _DRAW: dict[str, Callable[[Data], Any]] = {
     "run_boxes": _draw_run_boxes,
     "surface": _draw_surface,
     "noise_levels": _draw_noise_levels,
+    "pareto": _draw_pareto,
     "contour_trajectory": _draw_contour_trajectory,
 }
 

@@ -317,3 +317,44 @@ class ThresholdCurveBO(Optimiser):
         score = mean - self.caution * sd
         g, j = np.unravel_index(int(np.argmax(score)), score.shape)
         return self._theta(self._candidates[g], float(self.thresholds[j]))
+
+    def tradeoff(self, c: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Posterior mean taps and error rate of every (candidate, threshold) policy.
+
+        The model is fitted for cost ``c`` (its hyperparameters come from
+        the return at that cost; default :attr:`cost`).
+
+        Returns
+        -------
+        thetas : ndarray, shape (g * m, d)
+            The policies.
+        taps : ndarray, shape (g * m,)
+            Expected decision time, taps.
+        error : ndarray, shape (g * m,)
+            Expected error rate (probability).
+        """
+        import torch
+
+        model = self.fit(c)
+        points = torch.as_tensor(self._candidates[:, None, :], dtype=torch.float64)
+        with torch.no_grad(), limited_threads(1):
+            mean = model.posterior(points).mean[:, 0].numpy()
+        m = self.thresholds.size
+        g = self._candidates.shape[0]
+        thetas = np.array(
+            [self._theta(self._candidates[i], float(t)) for i in range(g) for t in self.thresholds]
+        )
+        return thetas, mean[:, :m].reshape(-1), mean[:, m:].reshape(-1)
+
+    def pareto_front(self, c: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The policies of :meth:`tradeoff` that no other beats on both taps and error.
+
+        Sorted by expected taps (increasing, so error decreasing); the
+        recommendation for any cost lies on it.
+        """
+        thetas, taps, error = self.tradeoff(c)
+        order = np.lexsort((error, taps))
+        best = np.minimum.accumulate(error[order])
+        keep = np.r_[True, best[1:] < best[:-1]]
+        front = order[keep]
+        return thetas[front], taps[front], error[front]

@@ -1,0 +1,119 @@
+"""Counterfactual threshold outcomes: recorded episodes replayed at lower thresholds."""
+
+import json
+
+import numpy as np
+import pytest
+
+from activetouch.policies import ActiveFocal
+from activetouch.policies.family import ActiveFocalFamily, PolicyContext, PolicyFamily
+from activetouch.search import Bounds, make_optimiser, optimise
+from activetouch.tasks.focal_batch import EpisodeDraws
+from activetouch.tasks.perception import CurvatureTask
+from activetouch.tasks.threshold_curves import (
+    ThresholdCurves,
+    check_threshold_independent,
+    episode_curves,
+)
+
+THRESHOLDS = [0.05, 0.3, 0.374, 0.5, 0.6, 0.8, 0.95]
+
+
+@pytest.fixture(scope="module")
+def curvature():
+    return CurvatureTask(c=0.1)
+
+
+def test_recording_changes_no_episode_and_replay_reproduces_lower_thresholds(curvature):
+    n = 1500
+    rng = np.random.default_rng(3)
+    foc = rng.uniform(-40.0, 0.0, n)
+    draws = EpisodeDraws.sample(curvature.engine.world, n, 50, rng)
+    plain = curvature.engine.run(0.999, foc, draws=draws)
+    batch = curvature.engine.run(0.999, foc, draws=draws, record=True)
+    for f in ("taps", "correct", "decision"):
+        np.testing.assert_array_equal(getattr(plain, f), getattr(batch, f))
+    assert batch.probability.shape == (n, 50)
+    curves = ThresholdCurves.from_batch(batch, 0.999, 50)
+    taps, correct, seen = curves.outcomes(THRESHOLDS)
+    assert seen.all()
+    for j, t in enumerate(THRESHOLDS):
+        run = curvature.engine.run(t, foc, draws=draws)
+        np.testing.assert_array_equal(taps[:, j], run.taps)
+        np.testing.assert_array_equal(correct[:, j], run.correct)
+    # both ends are exercised: one-tap decisions and forced ones
+    assert taps[:, 0].max() == 1 and (taps[:, -1] == 50).sum() > 100
+    # censored: run to 0.6, every threshold up to it is known, exactly as above
+    low = ThresholdCurves.from_batch(
+        curvature.engine.run(0.6, foc, draws=draws, record=True), 0.6, 50
+    )
+    t6, c6, s6 = low.outcomes(THRESHOLDS)
+    assert s6[:, :5].all() and not s6[:, 5].all()
+    np.testing.assert_array_equal(t6[:, :5], taps[:, :5])
+    np.testing.assert_array_equal(c6[:, :5], correct[:, :5])
+    np.testing.assert_array_equal(t6[s6], taps[s6])  # known beyond the cap = the true outcome
+    saved = ThresholdCurves.from_json(json.loads(json.dumps(low.to_json())))
+    for a, b in zip(saved.outcomes(THRESHOLDS), low.outcomes(THRESHOLDS), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_the_generic_loop_gives_the_same_curves(curvature):
+    episodes = [
+        curvature.episode([0.9, f], np.random.default_rng(i))
+        for i, f in enumerate(np.linspace(-30.0, -10.0, 12))
+    ]
+    curves = ThresholdCurves.from_episodes(episodes, 0.9, curvature.max_steps)
+    taps, correct, seen = curves.outcomes([0.374, 0.6])
+    assert seen.all()
+    for j, t in enumerate([0.374, 0.6]):
+        for i, f in enumerate(np.linspace(-30.0, -10.0, 12)):
+            lower = curvature.episode([t, f], np.random.default_rng(i))
+            assert (taps[i, j], correct[i, j]) == (lower.taps, lower.correct)
+
+
+class Cautious(ActiveFocal):
+    """Moves by half as far once the belief nears its threshold: moves depend on it."""
+
+    def move(self, state):
+        step = super().move(state)
+        return step / 2 if state.probability[self.what] > self.threshold / 2 else step
+
+
+class CautiousFamily(ActiveFocalFamily):
+    threshold_index = None
+    fast_path = False
+
+    def policy(self, theta, context: PolicyContext) -> Cautious:
+        t = np.asarray(theta, dtype=float)
+        return Cautious(t[0], t[1], context.where, context.what, context.max_steps)
+
+
+def test_a_family_whose_moves_depend_on_the_threshold_is_refused():
+    family = CautiousFamily((0.01, 0.999), (-40.0, 0.0))
+    assert isinstance(family, PolicyFamily)
+    with pytest.raises(ValueError, match="CautiousFamily declares no threshold_index"):
+        check_threshold_independent(family)
+    task = CurvatureTask(c=0.1, policy=family)
+    with pytest.raises(ValueError, match="counterfactual threshold outcomes would be wrong"):
+        episode_curves(task, [[0.5, -20.0]], [np.random.default_rng(0)])
+
+
+def test_curve_bo_recommends_for_every_c_from_one_small_run(curvature):
+    bounds = Bounds(*curvature.param_bounds)
+    opt = make_optimiser("curve-bo", bounds, rng=0, n_init=6, candidates=41)
+    result = optimise(curvature, opt, trials=24, seed=5)
+    # every episode ran to the cap, 0.6, and each trial's return is its episode's
+    assert np.all(result.thetas[:, 0] == 0.6) and result.returns.shape == (24, 1)
+    assert opt.curves.n == 24 and int(opt.curves.taps.sum()) == 177
+    recs = {c: opt.recommend(c=c) for c in (1.0, 0.1, 0.001)}
+    # 24 episodes place one tap's return well: a tap costs as much as an error at c = 1
+    np.testing.assert_allclose(recs[1.0], [0.22, -16.0], atol=1e-9)
+    one_tap = CurvatureTask(c=1.0).evaluate(recs[1.0][None], np.random.default_rng(1), 4000)
+    assert one_tap.mean() == pytest.approx(-1.3725, abs=5e-4)  # the optimum: -1.318
+    # but not yet the ridge at c = 0.1 (docs/results.md 4.1.7 has the 100-episode runs)
+    np.testing.assert_allclose(recs[0.1], [0.01, -12.0], atol=1e-9)
+    # resumable: the saved state gives the same next trial and recommendation
+    clone = make_optimiser("curve-bo", bounds, rng=9, n_init=6, candidates=41)
+    clone.load_state_dict(json.loads(json.dumps(opt.state_dict())))
+    np.testing.assert_array_equal(clone.ask(), opt.ask())
+    np.testing.assert_array_equal(clone.recommend(c=0.001), recs[0.001])
