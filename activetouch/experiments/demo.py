@@ -12,6 +12,7 @@ from activetouch.experiments import plots
 from activetouch.experiments.brute_force import brute_force_optimum
 from activetouch.experiments.learning import learn
 from activetouch.experiments.progress import working
+from activetouch.experiments.reporting import report_tradeoff
 from activetouch.experiments.run_directory import check_output_directory
 from activetouch.experiments.task_spec import TaskSpec
 
@@ -103,16 +104,8 @@ def run_demo(
         f"brute-force optimum (returns from 20,000 and 10,000 fresh episodes); "
         f"learning used {taps} taps"
     )
-    thetas, t_all, e_all = learnt.tradeoff()
     echo("")
-    echo("the same run's policy for other costs per tap (model's expected taps and error):")
-    for c in PARETO_COSTS:
-        theta = learnt.recommend(c=c)
-        i = int(np.argmin(np.abs(thetas - theta).sum(axis=1)))
-        echo(
-            f"  c = {c:<6g} threshold {theta[0]:.2f}, focal point {theta[1]:6.1f} mm: "
-            f"{t_all[i]:5.2f} taps, error rate {e_all[i]:.3f}"
-        )
+    report_tradeoff(learnt, out / "pareto.png", "curvature, 100 episodes", PARETO_COSTS)
 
     plots.surface(
         optimum.grid,
@@ -122,12 +115,6 @@ def run_demo(
         optimum_value=optimum.value,
         points=results[0].thetas,
         title="curvature, c = 0.1: mean return and the episodes' focal points (cap 0.6)",
-    )
-    plots.pareto(
-        learnt,
-        out / "pareto.png",
-        costs=PARETO_COSTS,
-        title="curvature: the trade-off learnt from one run of 100 episodes",
     )
     plots.convergence(
         results[0],

@@ -109,7 +109,31 @@ def report_learning(
             f"brute-force optimum {optimum.theta.round(3).tolist()} return {optimum.value:.3f}; "
             f"{within} of {len(summary.runs)} runs within 5%"
         )
+    if results and hasattr(results[0].optimiser, "pareto_front"):
+        report_tradeoff(results[0].optimiser, out / "pareto.png", f"{spec.name}, run 0")
     print(f"wrote {out / 'summary.json'} and plots", file=sys.stderr)
+
+
+def report_tradeoff(
+    optimiser, path: Path, title: str, costs: tuple[float, ...] = (1.0, 0.1, 0.01, 0.001)
+) -> None:
+    """Print a curve optimiser's policy for every cost per tap and draw its Pareto front.
+
+    ``optimiser`` is a :class:`~activetouch.search.curve_bo.ThresholdCurveBO`
+    after a run; the expected taps and error rates printed are its model's.
+    """
+    from activetouch.experiments import plots
+
+    thetas, taps, error = optimiser.tradeoff()
+    print("the same run's policy for each cost per tap (model's expected taps and error):")
+    for c in costs:
+        theta = optimiser.recommend(c=c)
+        i = int(np.argmin(np.abs(thetas - theta).sum(axis=1)))
+        print(
+            f"  c = {c:<6g} threshold {theta[0]:.2f}, focal point {theta[1]:6.1f} mm: "
+            f"{taps[i]:5.2f} taps, error rate {error[i]:.3f}"
+        )
+    plots.pareto(optimiser, path, costs=costs, title=f"{title}: the learnt trade-off")
 
 
 def report_surface(
