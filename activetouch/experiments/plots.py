@@ -362,8 +362,8 @@ def _draw_pareto(data: Data):
         )
     ax.set_xlabel("expected decision time (taps)")
     ax.set_ylabel("expected error rate (probability)")
-    ax.set_xscale("log")
-    ax.set_ylim(bottom=0.0)
+    ax.set_xlim(left=min(1.0, float(taps.min())) - 0.1)
+    ax.set_ylim(bottom=-0.01)
     if data.get("title"):
         ax.set_title(data["title"])
     style.legend_outside(ax)

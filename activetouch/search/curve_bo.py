@@ -329,9 +329,9 @@ class ThresholdCurveBO(Optimiser):
         thetas : ndarray, shape (g * m, d)
             The policies.
         taps : ndarray, shape (g * m,)
-            Expected decision time, taps.
+            Expected decision time, taps (at least 1).
         error : ndarray, shape (g * m,)
-            Expected error rate (probability).
+            Expected error rate (probability, clipped to [0, 1]).
         """
         import torch
 
@@ -344,7 +344,11 @@ class ThresholdCurveBO(Optimiser):
         thetas = np.array(
             [self._theta(self._candidates[i], float(t)) for i in range(g) for t in self.thresholds]
         )
-        return thetas, mean[:, :m].reshape(-1), mean[:, m:].reshape(-1)
+        # a GP's mean can leave the outcome's range (below one tap, a negative error rate)
+        # far from the data; the trade-off reports it inside
+        taps = np.clip(mean[:, :m].reshape(-1), 1.0, None)
+        error = np.clip(mean[:, m:].reshape(-1), 0.0, 1.0)
+        return thetas, taps, error
 
     def pareto_front(self, c: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The policies of :meth:`tradeoff` that no other beats on both taps and error.
