@@ -93,7 +93,7 @@ class ThresholdCurveBO(Optimiser):
 
     #: A search loop must hand over each episode's curve (see :meth:`observe`).
     needs_curves: ClassVar[bool] = True
-    _state_attrs = ("X", "curve_data")
+    _state_attrs = ("X", "curve_data", "_design", "_candidates")
 
     def __init__(
         self,
