@@ -245,3 +245,31 @@ def test_redraw_needs_a_figure_kind(tmp_path):
     path.write_text(json.dumps({"grid": [[0, 1], [0, 1]]}))
     with pytest.raises(ValueError, match=r"old\.json.*no known figure kind"):
         plots.redraw(path)
+
+
+def test_pareto_front_labels_taps_and_error_and_marks_each_cost(tmp_path):
+    from activetouch.search import Bounds
+    from activetouch.search.curve_bo import ThresholdCurveBO
+    from activetouch.tasks.threshold_curves import ThresholdCurves
+
+    # 30 episodes whose MAP probability climbs by a focal-point-dependent step per tap
+    rng = np.random.default_rng(0)
+    opt = ThresholdCurveBO(Bounds([0.01, -40.0], [0.999, 0.0]), rng=0, n_init=2, candidates=21)
+    for _ in range(30):
+        x = opt.ask()
+        rate = 0.35 - abs(x[0, 1] + 20.0) / 100
+        p = np.minimum(0.2 + rate * np.arange(1, 11), 0.99)[None, :]
+        ok = rng.random((1, 10)) < 0.6 + 0.4 * np.arange(10) / 10
+        taps = int(np.argmax(p[0] >= 0.6)) + 1
+        opt.observe(ThresholdCurves.from_trajectories(p, ok, [taps], 50))
+        opt.tell(x, np.array([-0.1 * taps]))
+    fig = redrawn(plots.pareto(opt, tmp_path / "pareto.png", costs=(1.0, 0.01)))
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "expected decision time (taps)"
+    assert ax.get_ylabel() == "expected error rate (probability)"
+    texts = legend_texts(fig)
+    assert "Pareto front (GP posterior means)" in texts
+    assert sum(t.startswith("c = ") for t in texts) == 2
+    _, taps, error = opt.pareto_front()
+    assert np.all(np.diff(taps) >= 0) and np.all(np.diff(error) < 0)
+    assert_legends_outside(fig)
