@@ -3,7 +3,8 @@
 A :class:`~activetouch.policies.ThresholdPolicy` decides at the first tap
 whose MAP "what" probability reaches its threshold (or when ``max_steps``
 forces it). If its *moves* do not depend on the threshold (the family
-declares :attr:`~activetouch.policies.PolicyFamily.threshold_index`; true
+declares ``threshold_index``, see
+:class:`~activetouch.policies.family.PolicyFamily`; true
 of ActiveFocal and the passive policies, not of a policy that moves
 differently near its threshold), the episode run with threshold ``t`` is,
 tap for tap, the episode of every lower threshold ``t' <= t`` up to the
