@@ -37,6 +37,7 @@ from activetouch.tasks.registry import TaskDefinition
 from activetouch.tasks.replay import ReplayWorld, TabulatedLikelihood
 from activetouch.tasks.reward import check_cost
 from activetouch.tasks.task import Task
+from activetouch.tasks.threshold_curves import ThresholdCurves, episode_curves
 from activetouch.tasks.world import World
 
 EstimatorSpec = str | Callable[["FocalPerceptionTask"], StateEstimator]
@@ -405,6 +406,16 @@ class FocalPerceptionTask(Task):
         if self.vectorised:
             return self.run_batch(thetas, rng).returns(self.c)
         return super().returns(thetas, rng)
+
+    def curves(
+        self, thetas: ArrayLike, rngs: list[np.random.Generator]
+    ) -> tuple[ThresholdCurves, np.ndarray]:
+        """One recorded episode per ``rngs[i]``: its threshold curve and its own return.
+
+        See :func:`~activetouch.tasks.threshold_curves.episode_curves`; the
+        episodes are those of :meth:`batch` with the same generators.
+        """
+        return episode_curves(self, thetas, rngs)
 
     @property
     def vectorised(self) -> bool:
