@@ -111,9 +111,25 @@ def test_curve_bo_recommends_for_every_c_from_one_small_run(curvature):
     one_tap = CurvatureTask(c=1.0).evaluate(recs[1.0][None], np.random.default_rng(1), 4000)
     assert one_tap.mean() == pytest.approx(-1.3725, abs=5e-4)  # the optimum: -1.318
     # but not yet the ridge at c = 0.1 (docs/results.md 4.1.7 has the 100-episode runs)
-    np.testing.assert_allclose(recs[0.1], [0.01, -12.0], atol=1e-9)
+    # (on the one-tap plateau, where thresholds up to a few hundredths tie to rounding)
+    assert recs[0.1][0] <= 0.05 and recs[0.1][1] == pytest.approx(-12.0, abs=1e-9)
     # resumable: the saved state gives the same next trial and recommendation
     clone = make_optimiser("curve-bo", bounds, rng=9, n_init=6, candidates=41)
     clone.load_state_dict(json.loads(json.dumps(opt.state_dict())))
     np.testing.assert_array_equal(clone.ask(), opt.ask())
     np.testing.assert_array_equal(clone.recommend(c=0.001), recs[0.001])
+
+
+def test_curve_bo_marginals_are_botorchs_posterior(curvature):
+    """The shared-kernel closed form gives BoTorch's posterior at every candidate and output."""
+    import torch
+
+    opt = make_optimiser("curve-bo", Bounds(*curvature.param_bounds), rng=0, n_init=6,
+                         candidates=41)  # fmt: skip
+    optimise(curvature, opt, trials=12, seed=3)
+    model = opt.fit()
+    mean, var = opt._marginals(model)
+    with torch.no_grad():
+        post = model.posterior(torch.as_tensor(opt._candidates[:, None, :], dtype=torch.float64))
+    np.testing.assert_allclose(mean, post.mean[:, 0].numpy(), rtol=0, atol=1e-10)
+    np.testing.assert_allclose(var, post.variance[:, 0].numpy(), rtol=0, atol=1e-10)
