@@ -165,13 +165,15 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=10)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--only", help="run the variants whose name contains this text")
+    parser.add_argument("--first-seed", type=int, default=0, help="seeds first..first+runs-1")
     args = parser.parse_args()
     chosen = [k for k in VARIANTS if args.only is None or args.only in k]
     if not chosen:
         parser.error(f"no variant's name contains {args.only!r}")
     with ProcessPoolExecutor(args.workers) as pool:
         for name in chosen:
-            res = list(pool.map(one_run, [name] * args.runs, range(args.runs)))
+            seeds = range(args.first_seed, args.first_seed + args.runs)
+            res = list(pool.map(one_run, [name] * args.runs, seeds))
             values = np.array([r[0] for r in res])
             ls = np.array([r[1] for r in res])
             short = OPTIMUM - values
