@@ -87,7 +87,7 @@ class ThresholdCurveBO(Optimiser):
     --------
     >>> bounds = Bounds([0.01, -40.0], [0.999, 0.0])
     >>> opt = ThresholdCurveBO(bounds, rng=0, n_init=4)
-    >>> opt.ask()[0, 0], len(opt.thresholds)
+    >>> float(opt.ask()[0, 0]), len(opt.thresholds)
     (0.6, 60)
     """
 
