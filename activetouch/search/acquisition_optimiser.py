@@ -90,11 +90,12 @@ class AcquisitionOptimiser(ABC):
         return {"optimiser": type(self).__name__}
 
 
-def _best_training_point(posterior: PosteriorEvaluator) -> tuple[np.ndarray, np.ndarray]:
-    """The training inputs sorted by posterior mean, best first, and their means."""
+def _best_training_point(posterior: PosteriorEvaluator) -> tuple[np.ndarray, np.ndarray, float]:
+    """The training inputs' order by posterior mean (best first), the best one and its mean."""
     train_mean = posterior.mean_values(posterior.train_x)
+    best = int(np.argmax(train_mean))
     order = np.argsort(train_mean)[::-1]
-    return order, train_mean
+    return order, posterior.train_x[best].copy(), float(train_mean[best])
 
 
 class Direct(AcquisitionOptimiser):
@@ -154,11 +155,8 @@ class Direct(AcquisitionOptimiser):
         mean_acqf: Callable[[], AcquisitionFunction],
         seeded: Callable[[], contextlib.AbstractContextManager[None]] = contextlib.nullcontext,
     ) -> tuple[np.ndarray, float]:
-        order, train_mean = _best_training_point(posterior)
-        train_x = posterior.train_x
-        best = int(np.argmax(train_mean))
-        u, value = train_x[best].copy(), float(train_mean[best])
-        for start in train_x[order[: self.mean_starts]]:
+        order, u, value = _best_training_point(posterior)
+        for start in posterior.train_x[order[: self.mean_starts]]:
             x, v = polish_mean(posterior, start)
             if v > value:
                 u, value = x, v
@@ -214,9 +212,7 @@ class OptimizeAcqf(AcquisitionOptimiser):
         mean_acqf: Callable[[], AcquisitionFunction],
         seeded: Callable[[], contextlib.AbstractContextManager[None]] = contextlib.nullcontext,
     ) -> tuple[np.ndarray, float]:
-        _, train_mean = _best_training_point(posterior)
-        best = int(np.argmax(train_mean))
-        u, value = posterior.train_x[best].copy(), float(train_mean[best])
+        _, u, value = _best_training_point(posterior)
         with seeded():
             x = self.optimise(mean_acqf(), u.size)
         v = float(posterior.mean(x[None, :])[0][0])
