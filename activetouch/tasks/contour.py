@@ -20,7 +20,7 @@ from activetouch.tasks.episode import Episode, run_episode
 from activetouch.tasks.perception import ORIENTATION, OrientationTask
 from activetouch.tasks.registry import TaskDefinition
 from activetouch.tasks.replay import ReplayTap, ReplayWorld
-from activetouch.tasks.task import Task
+from activetouch.tasks.task import Task, samples_per_candidate
 from activetouch.tasks.world import World
 
 
@@ -416,9 +416,7 @@ class ContourTask(Task):
         if not self.vectorised:
             return super().batch(thetas, rngs)
         t = self.check_thetas(thetas)
-        if len(rngs) != len(t) or len({len(r) for r in rngs}) > 1:
-            raise ValueError(f"need one equally long generator list per candidate ({len(t)})")
-        samples = len(rngs[0]) if rngs else 0
+        samples = samples_per_candidate(rngs, len(t))
         gens = [g for row in rngs for g in row]
         draws = ContourDraws.per_episode(gens, self.engine_policy.max_taps)
         out = self.run_batch(np.repeat(t, samples, axis=0), draws=draws)

@@ -36,7 +36,6 @@ from activetouch.tasks.registry import TaskDefinition
 from activetouch.tasks.replay import ReplayTap, TabulatedLikelihood
 from activetouch.tasks.reward import bayes_risk_return, check_cost
 from activetouch.tasks.task import Task
-from activetouch.tasks.theta import check_thetas
 
 if TYPE_CHECKING:
     from activetouch.datasets.bristol import BristolRecording
@@ -318,10 +317,6 @@ class EdgeTask(Task):
         """A fresh state estimator for one episode."""
         return self.agent(self)
 
-    def check_thetas(self, thetas: ArrayLike) -> np.ndarray:
-        """``thetas`` as an (n, 2) array inside the bounds, or ``ValueError``."""
-        return check_thetas(thetas, self.param_bounds, self.param_names)
-
     # -- episodes --------------------------------------------------------------
     def episode(self, theta: ArrayLike, rng: np.random.Generator) -> Episode:
         """One episode on the replayed test taps."""
@@ -342,25 +337,6 @@ class EdgeTask(Task):
     def episode_return(self, episode: Episode) -> float:
         """``-(c T + e)`` of one episode."""
         return float(bayes_risk_return(episode.taps, self.correct(episode), self.c))
-
-    def objective(self, theta: ArrayLike, rng: np.random.Generator) -> float:
-        """The return of one episode with policy ``theta`` (to maximise)."""
-        return self.episode_return(self.episode(theta, rng))
-
-    __call__ = objective
-
-    def returns(self, thetas: ArrayLike, rng: np.random.Generator) -> np.ndarray:
-        """One episode's return per row of ``thetas`` (n, 2)."""
-        return np.array([self.objective(t, rng) for t in self.check_thetas(thetas)])
-
-    def batch(self, thetas: ArrayLike, rngs: list[list[np.random.Generator]]) -> np.ndarray:
-        """Returns of ``samples`` episodes per candidate, ``rngs[i][s]`` driving each."""
-        t = self.check_thetas(thetas)
-        if len(rngs) != len(t) or len({len(r) for r in rngs}) > 1:
-            raise ValueError(f"need one equally long generator list per candidate ({len(t)})")
-        return np.array(
-            [[self.objective(row, g) for g in gens] for row, gens in zip(t, rngs, strict=True)]
-        )
 
     def surface(
         self, thresholds: ArrayLike, focal_points: ArrayLike, samples: int, rng: np.random.Generator

@@ -36,7 +36,7 @@ from activetouch.tasks.protocols import curvature_protocol, orientation_protocol
 from activetouch.tasks.registry import TaskDefinition
 from activetouch.tasks.replay import ReplayWorld, TabulatedLikelihood
 from activetouch.tasks.reward import check_cost
-from activetouch.tasks.task import Task
+from activetouch.tasks.task import Task, samples_per_candidate
 from activetouch.tasks.threshold_curves import ThresholdCurves, episode_curves
 from activetouch.tasks.world import World
 
@@ -446,9 +446,7 @@ class FocalPerceptionTask(Task):
         if not self.vectorised:
             return super().batch(thetas, rngs)
         t = self.check_thetas(thetas)
-        if len(rngs) != len(t) or len({len(r) for r in rngs}) > 1:
-            raise ValueError(f"need one equally long generator list per candidate ({len(t)})")
-        samples = len(rngs[0]) if rngs else 0
+        samples = samples_per_candidate(rngs, len(t))
         gens = [g for row in rngs for g in row]
         draws = EpisodeDraws.per_episode(self.world, gens, self.max_steps)
         out = self.run_batch(np.repeat(t, samples, axis=0), draws=draws).returns(self.c)

@@ -84,9 +84,7 @@ class Task(ABC):
         them (the search layer's batched objective).
         """
         t = self.check_thetas(thetas)
-        if len(rngs) != len(t) or len({len(r) for r in rngs}) > 1:
-            raise ValueError(f"need one equally long generator list per candidate ({len(t)})")
-        samples = len(rngs[0]) if rngs else 0
+        samples = samples_per_candidate(rngs, len(t))
         out = [
             [self.episode_return(self.episode(row, g)) for g in gens]
             for row, gens in zip(t, rngs, strict=True)
@@ -112,3 +110,16 @@ class Task(ABC):
     def __call__(self, theta: ArrayLike, rng: np.random.Generator) -> float:
         # a task is an objective for activetouch.search
         return self.objective(theta, rng)
+
+
+def samples_per_candidate(rngs: list[list[np.random.Generator]], n: int) -> int:
+    """Episodes per candidate of a :meth:`Task.batch` call's generators, or ``ValueError``.
+
+    ``rngs`` must hold one list per candidate (``n``), all equally long.
+
+    >>> samples_per_candidate([[np.random.default_rng(0)]] * 3, 3)
+    1
+    """
+    if len(rngs) != n or len({len(r) for r in rngs}) > 1:
+        raise ValueError(f"need one equally long generator list per candidate ({n})")
+    return len(rngs[0]) if rngs else 0
