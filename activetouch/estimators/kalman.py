@@ -18,6 +18,7 @@ from activetouch.estimators.base import (
     check_observation,
 )
 from activetouch.estimators.gaussian_mean import GaussianMeanLikelihood
+from activetouch.threads import limited_threads
 
 if TYPE_CHECKING:
     from filterpy.kalman import UnscentedKalmanFilter
@@ -309,18 +310,22 @@ class KalmanFilter(StateEstimator):
         z = check_observation(observation).reshape(-1)
         if z.size != self._dim_z:
             raise ValueError(f"observation has {z.size} values; the filter expects {self._dim_z}")
-        if self.reference:
-            ll = np.empty(self._n)
-            for k, ukf in enumerate(self.filters):
-                # filterpy's update reuses the sigma points its predict propagated, which
-                # leave out the process noise Q (and are unset before any predict); points
-                # redrawn from the predicted (x, P) make the update exact for linear models.
-                ukf.sigmas_f = self._points.sigma_points(ukf.x, ukf.P)
-                ukf.update(z)
-                self._wrap(ukf)
-                ll[k] = ukf.log_likelihood
-        else:
-            ll = self._information_update(z)
+        # One BLAS thread: the products are small (a second thread spinning for a busy core
+        # made filterpy's 254 x 254 inverses 30 times slower under load), and the last
+        # digits of an inverse then do not depend on the environment's thread setting.
+        with limited_threads(1):
+            if self.reference:
+                ll = np.empty(self._n)
+                for k, ukf in enumerate(self.filters):
+                    # filterpy's update reuses the sigma points its predict propagated, which
+                    # leave out the process noise Q (and are unset before any predict); points
+                    # redrawn from the predicted (x, P) make the update exact for linear models.
+                    ukf.sigmas_f = self._points.sigma_points(ukf.x, ukf.P)
+                    ukf.update(z)
+                    self._wrap(ukf)
+                    ll[k] = ukf.log_likelihood
+            else:
+                ll = self._information_update(z)
         self._log_w = normalise_log_weights(self._log_w + ll, "after this observation")
         self._steps += 1
 
