@@ -1,4 +1,4 @@
-"""Import hygiene: tasks do not load the hardware adapters, and no module imports cycle."""
+"""Import hygiene: tasks do not load the hardware adapters or numba, and no module imports cycle."""
 
 import ast
 import subprocess
@@ -8,10 +8,10 @@ from pathlib import Path
 import activetouch
 
 PACKAGE = Path(activetouch.__file__).parent
-HEAVY = ("cv2", "socket", "activetouch.hardware.sim.abb_controller")
+HEAVY = ("cv2", "socket", "activetouch.hardware.sim.abb_controller", "numba")
 
 
-def test_importing_a_task_leaves_opencv_sockets_and_the_controller_out():
+def test_importing_a_task_leaves_opencv_sockets_the_controller_and_numba_out():
     task_modules = sorted(
         f"activetouch.tasks.{p.stem}"
         for p in (PACKAGE / "tasks").glob("*.py")

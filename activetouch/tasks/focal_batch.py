@@ -1,4 +1,4 @@
-"""Many active focal episodes at once: histogram filter + replay world, vectorised."""
+"""Many active focal episodes at once: histogram filter + replay world, compiled or vectorised."""
 
 from __future__ import annotations
 
@@ -114,8 +114,11 @@ class FocalEngine:
     uniform fill of the cells shifted in), an
     :class:`~activetouch.policies.ActiveFocal` policy moving in whole cells
     (``resolution`` = the cell spacing) and a
-    :class:`~activetouch.tasks.replay.ReplayWorld`, written as array
-    operations over episodes. Beliefs are kept as probabilities renormalised
+    :class:`~activetouch.tasks.replay.ReplayWorld`, run by a compiled kernel
+    (:mod:`activetouch.tasks.kernels.focal`, numba, compiled on first use
+    and cached) that takes the episodes one after another; the same
+    episodes, bit for bit, as array operations over episodes in numpy
+    (``run(reference=True)``). Beliefs are kept as probabilities renormalised
     after every step (the tempered likelihoods of the tasks cannot
     underflow a 64-bit float in the few dozen steps of an episode).
 
@@ -170,17 +173,19 @@ class FocalEngine:
         max_steps : int
             Decision forced at this many taps.
         workers : int
-            Threads to split the episodes over (numpy releases the GIL). The
-            results do not depend on it: all randomness is drawn beforehand.
+            Threads to split the episodes over (the kernel and numpy release
+            the GIL). The results do not depend on it: all randomness is
+            drawn beforehand.
         draws : EpisodeDraws, optional
             The episodes' random draws, e.g. from one generator per episode
             (as the search layer hands out) or fixed starts for common random
             numbers.
         reference : bool
-            Run the previous implementation (fixed blocks of episodes in
-            lockstep, a padded copy of every belief per shift), kept to
-            check and time the default one against; the results are the same
-            bit for bit.
+            Run the previous implementation (numpy array operations over
+            slots of episodes) instead of the compiled kernel
+            (:func:`~activetouch.tasks.kernels.focal.run_focal_episodes`),
+            kept to check and time the kernel against; the results are the
+            same bit for bit.
         record : bool
             Also return each episode's agent state after every tap (the MAP
             class and its probability, :attr:`FocalBatch.probability` and
@@ -205,9 +210,7 @@ class FocalEngine:
         chunks = np.array_split(np.arange(n), max(workers, 1))
         lik, world, where = self.probabilities, self.world, self.where
         args = [(world, lik, where, thr[c], foc[c], k[c], x0[c], u[c], max_steps) for c in chunks]
-        engine = _run_reference if reference else _run_streamed
-        if record:
-            engine, reference = partial(_run_streamed, record=True), False
+        engine = partial(_run_streamed if reference else _run_compiled, record=record)
         if workers > 1:
             with ThreadPoolExecutor(workers) as pool:
                 parts = list(pool.map(lambda a: engine(*a), args))
@@ -225,15 +228,50 @@ class FocalEngine:
         return FocalBatch(taps, decision == truth, decision, truth, x0, probability, estimate)
 
 
+def _run_compiled(world, lik, where, thr, foc, k, x0, u, max_steps, record=False):
+    """The episodes one at a time in the compiled kernel; :func:`_run_streamed`'s results."""
+    from activetouch.tasks.kernels.focal import pairwise_plan, run_focal_episodes
+
+    n = thr.size
+    taps = np.zeros(n, dtype=np.intp)
+    decided = np.zeros(n, dtype=np.intp)
+    shape = (n, max_steps) if record else (0, 0)
+    seen_p = np.full(shape, np.nan)
+    seen_k = np.full(shape, -1, dtype=np.intp)
+    positions, group_of, n_groups, sizes, starts, order = world.lookup_tables()
+    run_focal_episodes(
+        np.ascontiguousarray(lik.reshape(lik.shape[0], -1)),
+        np.ascontiguousarray(positions, dtype=float),
+        np.ascontiguousarray(group_of, dtype=np.intp),
+        int(n_groups),
+        np.ascontiguousarray(sizes, dtype=np.intp),
+        np.ascontiguousarray(starts, dtype=np.intp),
+        np.ascontiguousarray(order, dtype=np.intp),
+        pairwise_plan(lik.shape[1] * lik.shape[2]),
+        np.ascontiguousarray(where.values, dtype=float),
+        float(where.spacing),
+        np.ascontiguousarray(thr, dtype=float),
+        np.ascontiguousarray(foc, dtype=float),
+        np.ascontiguousarray(k, dtype=np.intp),
+        np.ascontiguousarray(x0, dtype=float),
+        np.ascontiguousarray(u, dtype=float),
+        int(max_steps),
+        taps,
+        decided,
+        seen_p,
+        seen_k,
+    )
+    return (taps, decided, seen_p, seen_k) if record else (taps, decided)
+
+
 def _run_streamed(world, lik, where, thr, foc, k, x0, u, max_steps, slots=512, record=False):
     """Episodes streamed through a fixed set of slots: a finished episode's slot takes the next.
 
-    Every operation is per episode (row), so each episode sees exactly the
-    arithmetic of :func:`_run_reference`, in the same order, whatever else
-    shares the array; keeping the slots full removes the lockstep blocks'
-    tails (a block ran as long as its slowest episode) and the per-block
-    Python overhead, and buffers preallocated for the slots spare the
-    allocator a multi-megabyte temporary per step. With ``record`` it also
+    Every operation is per episode (row), so each episode sees the same
+    arithmetic in the same order whatever else shares the array (the earlier
+    engine of lockstep blocks gave the same episodes bit for bit); buffers
+    preallocated for the slots spare the allocator a multi-megabyte
+    temporary per step. The numpy reference of :func:`_run_compiled`. With ``record`` it also
     returns every step's MAP class and its probability, from the exact
     marginal the decision reads.
     """
@@ -336,50 +374,3 @@ def _where_argmax(belief):
     if close.size:
         top[close] = np.argmax(belief[close].sum(axis=2), axis=1)
     return top
-
-
-def _run_reference(world, lik, where, thr, foc, k, x, u, max_steps, block=2048):
-    """The previous engine: episodes in lockstep blocks (kept as the reference)."""
-    taps = np.zeros(thr.size, dtype=np.intp)
-    decided = np.zeros(thr.size, dtype=np.intp)
-    for b in range(0, thr.size, block):
-        s = slice(b, b + block)
-        taps[s], decided[s] = _run_block(
-            world, lik, where, thr[s], foc[s], k[s], x[s].copy(), u[s], max_steps
-        )
-    return taps, decided
-
-
-def _run_block(world, lik, where, thr, foc, k, x, u, max_steps):
-    n = thr.size
-    n_where, n_what = lik.shape[1], lik.shape[2]
-    fill = 1.0 / (n_where * n_what)
-    belief = np.full((n, n_where, n_what), fill)
-    taps = np.zeros(n, dtype=np.intp)
-    decided = np.zeros(n, dtype=np.intp)
-    alive = np.arange(n)
-    spacing = where.spacing
-    for step in range(1, max_steps + 1):
-        belief *= lik[world.lookup(k[alive], x[alive], u[alive, step - 1])]
-        belief /= belief.sum(axis=(1, 2), keepdims=True)
-        p_what = belief.sum(axis=1)
-        best = np.argmax(p_what, axis=1)
-        p_best = p_what[np.arange(alive.size), best]
-        done = (p_best >= thr[alive]) | (step == max_steps)
-        taps[alive[done]] = step
-        decided[alive[done]] = best[done]
-        if done.all():
-            break
-        keep = ~done
-        alive, belief = alive[keep], belief[keep]
-        estimate = where.values[np.argmax(belief.sum(axis=2), axis=1)]
-        # moves in whole cells, like ActiveFocal(resolution=spacing)
-        cells = np.rint((foc[alive] - estimate) / spacing)
-        x[alive] = world.clip(x[alive] + spacing * cells)
-        # shift each belief by its own number of cells: pad with the uniform prior mass on
-        # both sides and cut out the window; no renormalisation needed, the next update does it
-        shift = np.clip(cells.astype(np.intp), -n_where, n_where)
-        padded = np.pad(belief, ((0, 0), (n_where, n_where), (0, 0)), constant_values=fill)
-        windows = np.lib.stride_tricks.sliding_window_view(padded, n_where, axis=1)
-        belief = windows[np.arange(alive.size), n_where - shift].transpose(0, 2, 1).copy()
-    return taps, decided

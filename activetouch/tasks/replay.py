@@ -179,6 +179,33 @@ class ReplayWorld(World):
         pick = np.minimum((np.asarray(u, dtype=float) * count).astype(np.intp), count - 1)
         return self._order[self._starts[group] + pick]
 
+    def lookup_tables(
+        self,
+    ) -> tuple[np.ndarray, np.ndarray, int, np.ndarray, np.ndarray, np.ndarray]:
+        """The arrays :meth:`lookup` reads, for compiled engines that do its look-up per tap.
+
+        Returns
+        -------
+        positions : ndarray, shape (p,)
+            :attr:`positions`, sorted, mm.
+        group_of : ndarray of intp, shape (p,)
+            The group of each position.
+        n_groups : int
+            Groups per class.
+        sizes, starts : ndarray of intp, shape (classes * groups,) and one more
+            Recordings of each (class, group) pair, and where they start in ``order``.
+        order : ndarray of intp, shape (n,)
+            Recorded tap indices sorted by (class, group, position).
+        """
+        return (
+            self.positions,
+            self._group_of,
+            self._n_groups,
+            self._sizes,
+            self._starts,
+            self._order,
+        )
+
     def nearest(self, x: ArrayLike) -> np.ndarray:
         """Index of the recorded position nearest to each ``x``."""
         p = self.positions
