@@ -1,15 +1,19 @@
 """Episode throughput of the tactile tasks (issues: touch data and tasks; 17, speed).
 
-Run by hand:  .venv/bin/python benchmarks/episodes.py [--only contour|loop] [--loop-reference DIR]
+Run by hand:
+    .venv/bin/python benchmarks/episodes.py [--only focal|contour|loop] [--loop-reference DIR]
 Measures, once the simulated datasets and likelihood tables are cached:
-- curvature episodes per second with the vectorised histogram-filter engine
-  (:class:`~activetouch.tasks.focal_batch.FocalEngine`), at a fixed policy and
-  at policies drawn over the whole parameter box, each beside the previous
-  engine (``FocalEngine.run(reference=True)``) run in the same invocation on
-  the same draws, as a ratio, and checked to give the same episodes;
+- curvature episodes per second with the histogram-filter engine
+  (:class:`~activetouch.tasks.focal_batch.FocalEngine`, its compiled kernel),
+  at a fixed policy and at policies drawn over the whole parameter box, each
+  beside the previous engine (numpy array operations over slots of episodes,
+  ``FocalEngine.run(reference=True)``) run in the same invocation on the same
+  draws, as a ratio, and checked to give the same episodes; wall-clock rates,
+  and in brackets the rates from this process's CPU time (less sensitive to
+  other processes sharing the cores);
 - the time of a 20 x 40 x 100-sample curvature objective surface (one engine
-  call) beside the previous way (20,000-episode chunks through the reference
-  engine), with the same draws and the same surface;
+  call) beside the previous engine's (the same draws, one call with
+  ``reference=True``), and the same surface;
 - the generic object-oriented loop (run_episode) on the curvature task, at one
   policy and over the box; with ``--loop-reference DIR`` (another checkout's
   package, e.g. ``git archive`` of the commit before a change) beside that
@@ -45,6 +49,13 @@ def timed(fn):
     return out, time.perf_counter() - start
 
 
+def timed_cpu(fn):
+    """``fn()``, its wall-clock time and this process's CPU time, s."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - wall, time.process_time() - cpu
+
+
 def same(a: FocalBatch, b: FocalBatch) -> bool:
     return all(
         np.array_equal(getattr(a, f), getattr(b, f))
@@ -59,32 +70,37 @@ def engine_rates(task: CurvatureTask, thetas: np.ndarray, seed: int) -> str:
     draws = EpisodeDraws.sample(
         engine.world, len(thetas), task.max_steps, np.random.default_rng(seed)
     )
-    ref, t_ref = timed(
+    ref, t_ref, c_ref = timed_cpu(
         lambda: engine.run(thr, foc, max_steps=task.max_steps, draws=draws, reference=True)
     )
-    new, t_new = timed(lambda: engine.run(thr, foc, max_steps=task.max_steps, draws=draws))
+    new, t_new, c_new = timed_cpu(
+        lambda: engine.run(thr, foc, max_steps=task.max_steps, draws=draws)
+    )
     n = len(thetas)
     return (
         f"{n / t_new:,.0f} episodes/s (reference {n / t_ref:,.0f}, x{t_ref / t_new:.1f}; "
-        f"{new.taps.mean():.1f} taps/episode; identical: {same(new, ref)})"
+        f"CPU time: {n / c_new:,.0f} against {n / c_ref:,.0f}, x{c_ref / c_new:.1f}; "
+        f"{new.taps.mean():.1f} taps/episode; identical: {same(new, ref)}; "
+        f"load {os.getloadavg()[0]:.1f})"
     )
 
 
 def reference_surface(task: CurvatureTask, grid: np.ndarray, samples: int, seed: int) -> np.ndarray:
-    """The previous surface: 20,000-episode chunks, each drawn and run by the reference engine."""
+    """The surface as ``task.surface`` computes it, on the previous (numpy) engine."""
     rng = np.random.default_rng(seed)
     thetas = np.repeat(grid, samples, axis=0)
-    out = []
-    for i in range(0, len(thetas), 20000):
-        thr, foc = task.family.engine_parameters(thetas[i : i + 20000])
-        batch = task.engine.run(thr, foc, rng, task.max_steps, reference=True)
-        out.append(batch.returns(task.c))
-    return np.concatenate(out).reshape(-1, samples).mean(axis=1)
+    sizes = [min(20000, len(thetas) - i) for i in range(0, len(thetas), 20000)]
+    draws = EpisodeDraws.concatenate(
+        [EpisodeDraws.sample(task.engine.world, m, task.max_steps, rng) for m in sizes]
+    )
+    thr, foc = task.family.engine_parameters(thetas)
+    batch = task.engine.run(thr, foc, max_steps=task.max_steps, draws=draws, reference=True)
+    return batch.returns(task.c).reshape(-1, samples).mean(axis=1)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--only", choices=("contour", "loop"), help="one group of figures")
+    parser.add_argument("--only", choices=("focal", "contour", "loop"), help="one group of figures")
     parser.add_argument(
         "--loop-reference",
         metavar="DIR",
@@ -115,24 +131,30 @@ def main() -> None:
     lo, hi = task.param_bounds
     spread = lo + (hi - lo) * rng.random((n, 2))
     task.run_batch(fixed[:2000], rng)  # warm up
-    print(f"vectorised, one thread, at (0.35, -20 mm): {engine_rates(task, fixed, 1)}")
-    print(f"vectorised, one thread, over the parameter box: {engine_rates(task, spread, 2)}")
+    print(f"compiled, one thread, at (0.35, -20 mm): {engine_rates(task, fixed, 1)}")
+    print(f"compiled, one thread, over the parameter box: {engine_rates(task, spread, 2)}")
     task.workers = 2
     _, t2 = timed(lambda: task.run_batch(spread, rng))
-    print(f"vectorised, two threads, over the parameter box: {n / t2:,.0f} episodes/s")
+    print(f"compiled, two threads, over the parameter box: {n / t2:,.0f} episodes/s")
     task.workers = 1
 
     thresholds = np.linspace(0.01, 0.999, 20)
     focal = np.linspace(-40.0, 0.0, 40)
     grid = np.stack(np.meshgrid(thresholds, focal, indexing="ij"), axis=-1).reshape(-1, 2)
-    ref, t_ref = timed(lambda: reference_surface(task, grid, 100, 3))
-    s, t_new = timed(lambda: task.surface(thresholds, focal, 100, np.random.default_rng(3)))
+    ref, t_ref, c_ref = timed_cpu(lambda: reference_surface(task, grid, 100, 3))
+    s, t_new, c_new = timed_cpu(
+        lambda: task.surface(thresholds, focal, 100, np.random.default_rng(3))
+    )
     print(
         f"20 x 40 x 100-sample surface: {t_new:.2f} s "
         f"(reference {t_ref:.2f} s, x{t_ref / t_new:.1f}; "
+        f"CPU time {c_new:.2f} s against {c_ref:.2f} s, x{c_ref / c_new:.1f}; "
+        f"load {os.getloadavg()[0]:.1f}; "
         f"identical: {np.array_equal(s.mean.ravel(), ref)}; best {s.argmax()[2]:.3f} at threshold "
         f"{s.argmax()[0]:.2f}, focal {s.argmax()[1]:.1f} mm)"
     )
+    if args.only == "focal":
+        return
 
     loop_rates(task, reference=None)
     contour_rates(ContourTask(), episodes=2000, loop_episodes=20)
