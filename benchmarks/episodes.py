@@ -19,9 +19,10 @@ Measures, once the simulated datasets and likelihood tables are cached:
   package, e.g. ``git archive`` of the commit before a change) beside that
   checkout's loop in alternating subprocess rounds, as a ratio, with the
   episodes' digests compared;
-- contour-following episodes per second with the vectorised engine
-  (:class:`~activetouch.tasks.contour_batch.ContourEngine`) beside the generic
-  loop on the same per-episode draws (ratio; returns checked identical).
+- contour-following episodes per second with the engine
+  (:class:`~activetouch.tasks.contour_batch.ContourEngine`, its compiled
+  kernel) beside its numpy path (``run(reference=True)``) and the generic
+  loop on the same per-episode draws (ratios; returns checked identical).
 Pin BLAS to one thread (OPENBLAS_NUM_THREADS=1) for the figures in docs/benchmarks.md.
 """
 
@@ -38,6 +39,7 @@ import time
 import numpy as np
 
 from activetouch.tasks.contour import ContourTask
+from activetouch.tasks.contour_batch import ContourDraws
 from activetouch.tasks.focal_batch import EpisodeDraws, FocalBatch
 from activetouch.tasks.perception import CurvatureTask
 from activetouch.tasks.task import Task
@@ -216,26 +218,41 @@ def loop_rates(task: CurvatureTask, reference: str | None, rounds: int = 3) -> N
 
 
 def contour_rates(task: ContourTask, episodes: int, loop_episodes: int) -> None:
-    """Contour following: the engine beside the generic loop, on the same per-episode draws.
+    """Contour following: the engine beside its numpy path and the generic loop.
 
-    The first ``loop_episodes`` candidates also run through the generic loop
-    (``Task.batch``), and their returns are checked equal to the engine's.
+    The engine (its compiled kernel, ``task.batch``) and its numpy path
+    (``ContourEngine.run(reference=True)``) run the same per-episode draws;
+    the first ``loop_episodes`` candidates also run through the generic
+    loop (``Task.batch``). All returns are checked equal to the engine's.
     """
     rng = np.random.default_rng(4)
     lo, hi = task.param_bounds
+    engine, policy = task.engine, task.engine_policy
+    task.batch(np.tile([0.5, 0.0], (10, 1)), [[np.random.default_rng(i)] for i in range(10)])
     for label, thetas in (
         ("over the parameter box", lo + (hi - lo) * rng.random((episodes, 2))),
         ("at (0.5, 0 deg)", np.tile([0.5, 0.0], (episodes, 1))),
     ):
         gens = [[np.random.default_rng([7, i])] for i in range(episodes)]
-        fast, t_fast = timed(lambda: task.batch(thetas, gens))  # noqa: B023
+        fast, t_fast, c_fast = timed_cpu(lambda: task.batch(thetas, gens))  # noqa: B023
+        draws = ContourDraws.per_episode(
+            [np.random.default_rng([7, i]) for i in range(episodes)], policy.max_taps
+        )
+        thr, off = task.family.engine_parameters(thetas)
+        ref, t_ref, c_ref = timed_cpu(
+            lambda: engine.run(thr, off, policy, draws=draws, reference=True)  # noqa: B023
+        )
         gens = [[np.random.default_rng([7, i])] for i in range(loop_episodes)]
         loop, t_loop = timed(lambda: Task.batch(task, thetas[:loop_episodes], gens))  # noqa: B023
         rate, loop_rate = episodes / t_fast, loop_episodes / t_loop
+        same_ref = np.array_equal(fast.ravel(), ref.returns(task.a, task.b, task.g))
         print(
             f"contour following (50 iterations), {label}: {rate:,.0f} episodes/s "
-            f"(generic loop {loop_rate:,.1f}, x{rate / loop_rate:.0f}; "
-            f"identical: {np.array_equal(fast[:loop_episodes], loop)})"
+            f"(numpy path {episodes / t_ref:,.0f}, x{t_ref / t_fast:.2f}; CPU time: "
+            f"{episodes / c_fast:,.0f} against {episodes / c_ref:,.0f}, x{c_ref / c_fast:.2f}; "
+            f"identical: {same_ref}; generic loop {loop_rate:,.1f}, x{rate / loop_rate:.0f}; "
+            f"identical: {np.array_equal(fast[:loop_episodes], loop)}; "
+            f"load {os.getloadavg()[0]:.1f})"
         )
 
 

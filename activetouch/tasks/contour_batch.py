@@ -211,6 +211,7 @@ class ContourEngine:
         rng: np.random.Generator | None = None,
         draws: ContourDraws | None = None,
         exact: bool = False,
+        reference: bool = False,
     ) -> ContourBatch:
         """One episode per (threshold, offset) pair, many at a time.
 
@@ -229,6 +230,12 @@ class ContourEngine:
             Run every episode with the generic loop's arithmetic (log
             probabilities, log-sum-exp normalisation) instead of screening
             the fast one; the results are the same, several times slower.
+        reference : bool
+            Screen the fast arithmetic's marginals computed with numpy
+            (a gather, a product and matrix products per tap) instead of
+            the compiled kernel
+            (:func:`~activetouch.tasks.kernels.contour.update_contour_beliefs`),
+            kept to check and time the kernel against; the returns are the same.
         """
         thr, off = np.broadcast_arrays(
             np.asarray(thresholds, dtype=float), np.asarray(offsets, dtype=float)
@@ -251,7 +258,8 @@ class ContourEngine:
         if exact or not safe:
             beliefs: _Beliefs = _LogBeliefs(self.log_likelihood, min(self.slots, n))
         else:
-            beliefs = _ProbabilityBeliefs(self.probabilities, min(self.slots, n))
+            fast = _ProbabilityBeliefs if reference else _CompiledBeliefs
+            beliefs = fast(self.probabilities, min(self.slots, n))
         taps, active, track, unsure = self._episodes(beliefs, thr, off, policy, u)
         if unsure.any():
             again = np.flatnonzero(unsure)
@@ -514,6 +522,52 @@ class _ProbabilityBeliefs(_Beliefs):
 
     def keep(self, mask: np.ndarray) -> None:
         self.p, self.offset = self.p[mask], self.offset[mask]
+
+
+class _CompiledBeliefs(_ProbabilityBeliefs):
+    """:class:`_ProbabilityBeliefs` with the update and marginals in one compiled pass.
+
+    :func:`~activetouch.tasks.kernels.contour.update_contour_beliefs` (numba)
+    multiplies each belief by its likelihood row and sums both marginals in
+    the same pass, in a fixed order (the numpy path's matrix products leave
+    it to the BLAS); both are screened with :data:`SLACK`, so the episodes'
+    returns are the same.
+    """
+
+    def __init__(self, table: np.ndarray, slots: int) -> None:
+        from activetouch.tasks.kernels.focal import pairwise_plan
+
+        super().__init__(table, slots)
+        self.table = np.ascontiguousarray(table)
+        self.plan = pairwise_plan(table.shape[1])
+        self.seen: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def update(self, taps: np.ndarray) -> None:
+        from activetouch.tasks.kernels.contour import update_contour_beliefs
+
+        m, n_where, n_what = self.p.shape
+        where, what = np.empty((m, n_where)), np.empty((m, n_what))
+        tie_where, tie_what = np.empty(m, dtype=bool), np.empty(m, dtype=bool)
+        self.total = np.empty(m)
+        update_contour_beliefs(
+            self.p,
+            self.table,
+            np.ascontiguousarray(taps, dtype=np.intp),
+            self.offset,
+            self.plan,
+            where,
+            what,
+            self.total,
+            tie_where,
+            tie_what,
+            SLACK,
+        )
+        self.seen = (where, what, tie_where, tie_what)
+
+    def marginals(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        if self.seen is None:
+            raise RuntimeError("marginals() before the first update()")
+        return self.seen
 
 
 def _near_tie(p: np.ndarray) -> np.ndarray:

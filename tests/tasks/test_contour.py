@@ -102,6 +102,59 @@ def test_unsure_episodes_are_rerun_exactly(short, monkeypatch):
     np.testing.assert_array_equal(batch.returns(task.a, task.b, task.g), loop.ravel())
 
 
+FIELDS = ("taps", "active_length", "tracking_error", "rerun")
+
+
+@pytest.mark.parametrize("slack", [contour_batch.SLACK, 1e-3])
+def test_the_compiled_kernel_gives_the_numpy_paths_episodes(short, monkeypatch, slack):
+    """The fused kernel's marginals screen as numpy's do: the same returns and, with a slack
+    that doubts a good share of the decisions, the same episodes rerun exactly."""
+    monkeypatch.setattr(contour_batch, "SLACK", slack)
+    rng = np.random.default_rng(8)
+    lo, hi = short.param_bounds
+    thetas = np.r_[lo + (hi - lo) * rng.random((150, 2)), np.tile([0.5, 0.0], (50, 1))]
+    draws = ContourDraws.sample(200, short.engine_policy.max_taps, rng)
+    thr, off = thetas[:, 0], thetas[:, 1]
+    new = short.engine.run(thr, off, short.engine_policy, draws=draws)
+    ref = short.engine.run(thr, off, short.engine_policy, draws=draws, reference=True)
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(new, f), getattr(ref, f))
+    if slack > contour_batch.SLACK:
+        assert 0 < new.rerun.sum() < 200
+
+
+def test_the_kernels_update_and_marginals(short):
+    """The product is numpy's bit for bit; the marginals are the normalised sums to 1e-14."""
+    from activetouch.tasks.kernels.contour import update_contour_beliefs
+    from activetouch.tasks.kernels.focal import pairwise_plan
+
+    table = short.engine.probabilities
+    m, (n_where, n_what) = 40, table.shape[1:]
+    rng = np.random.default_rng(1)
+    p = rng.random((m, n_where, n_what)) ** 20 * np.where(rng.random((m, 1, 1)) < 0.3, 1e-25, 1.0)
+    taps = rng.integers(0, table.shape[0], m)
+    offset = rng.integers(0, n_where, m)
+    rows = (np.arange(n_where) - offset[:, None]) % n_where  # stored row f holds cell rows[f]
+    expected = p * table[taps[:, None], rows]
+    where, what = np.empty((m, n_where)), np.empty((m, n_what))
+    total, ties = np.empty(m), np.empty((2, m), dtype=bool)
+    got = p.copy()
+    update_contour_beliefs(
+        got, table, taps, offset, pairwise_plan(n_where), where, what, total, *ties, 1e-9
+    )
+    exact_total = expected.sum(axis=(1, 2))
+    small = exact_total < 1e-20
+    assert small.any() and not small.all()
+    np.testing.assert_array_equal(got[~small], expected[~small])
+    np.testing.assert_allclose(got[small], expected[small] / exact_total[small, None, None])
+    np.testing.assert_allclose(total, np.where(small, 1.0, exact_total), rtol=1e-14)
+    cells = expected.sum(axis=2)[np.arange(m)[:, None], np.argsort(rows, axis=1)]
+    np.testing.assert_allclose(where, cells / exact_total[:, None], rtol=1e-13)
+    np.testing.assert_allclose(what, expected.sum(axis=1) / exact_total[:, None], rtol=1e-13)
+    np.testing.assert_array_equal(ties[0], contour_batch._near_tie(where))
+    np.testing.assert_array_equal(ties[1], contour_batch._near_tie(what))
+
+
 def test_sharp_likelihoods_take_the_exact_arithmetic(contour):
     """A likelihood 300 times sharper could drive the fast path's probabilities out of a
     double's range within a correction sequence: every episode then runs in log space."""
