@@ -172,6 +172,11 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
     array([[0.84, 0.25]])
     """
 
+    compiled = True
+    """Evaluate ``tanh(x W1 + b1)`` with the compiled kernel of
+    :mod:`activetouch.estimators.kernels.tanh` (NumPy's bits, faster); ``False``
+    evaluates it with ``np.tanh`` (the reference path of ``benchmarks/particle.py``)."""
+
     def __init__(
         self,
         space: StateSpace,
@@ -447,7 +452,13 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
 
     def _hidden(self, states: States) -> np.ndarray:
         self._require_fit()
-        return np.tanh(self.encode(states) @ self._w1 + self._b1)
+        h = self.encode(states) @ self._w1
+        if not self.compiled:
+            return np.tanh(h + self._b1)
+        from activetouch.estimators.kernels.tanh import add_tanh
+
+        add_tanh(h, self._b1)
+        return h
 
     def mean_observation(self, states: States) -> np.ndarray:
         """Predicted mean observation of each state, ``(n, D)`` in observation units."""
@@ -491,11 +502,16 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
         rows = _block_rows(width, max(width, x.shape[1]))
         hidden = np.empty((n, width))
         quadratic = np.empty(n)
+        if self.compiled:
+            from activetouch.estimators.kernels.tanh import add_tanh
         for start in range(0, n, rows):
             h = hidden[start : start + rows]
             np.matmul(x[start : start + rows], self._w1, out=h)
-            h += self._b1
-            np.tanh(h, out=h)
+            if self.compiled:
+                add_tanh(h, self._b1)  # the same bits as the two lines below
+            else:
+                h += self._b1
+                np.tanh(h, out=h)
             quadratic[start : start + rows] = np.einsum("ij,ij->i", h @ self._gram, h)
         return hidden, quadratic
 

@@ -335,6 +335,16 @@ def test_blocked_and_prepared_evaluation_equal_the_plain_expansion_bit_for_bit(m
     np.testing.assert_array_equal(model.log_likelihood(z, prepared), plain)
 
 
+def test_the_compiled_tanh_gives_the_numpy_evaluations_bits(model, monkeypatch):
+    states = random_states(1300, 8)
+    z = truth(random_states(1, 9))[0]
+    compiled = model.log_likelihood(z, states), model.mean_observation(states)
+    monkeypatch.setattr(model, "compiled", False)
+    reference = model.log_likelihood(z, states), model.mean_observation(states)
+    for a, b in zip(compiled, reference):
+        assert a.tobytes() == b.tobytes()
+
+
 def test_the_likelihood_is_the_same_whatever_the_blas_thread_setting(model, tmp_path):
     model.save(tmp_path / "m.pt")
     code = (
@@ -372,7 +382,8 @@ def test_importing_the_estimators_does_not_import_torch_or_filterpy():
     code = (
         "import sys, activetouch.estimators as e; "
         "assert 'torch' not in sys.modules and 'filterpy' not in sys.modules; "
-        "e.NeuralGaussianLikelihood; assert 'torch' in sys.modules"
+        "e.NeuralGaussianLikelihood; assert 'torch' in sys.modules; "
+        "assert 'numba' not in sys.modules  # compiled on first evaluation"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
 
