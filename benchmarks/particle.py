@@ -14,9 +14,11 @@ and a 6-50-254 network (127 pins x 2 mean displacements):
   nine predict + update + summary);
 - each beside its reference, measured in the same invocation, as a ratio:
   the previous implementation, which resampled with filterpy's Python loop
-  (``ParticleFilter(reference=True)``, the same indices and so the same
-  episode), and for the episode also the default random prior against a
-  fixed prior (``fixed_prior=0``: the first tap on prepared states).
+  (``ParticleFilter(reference=True)``, the same indices) and evaluated the
+  hidden layer with ``np.tanh`` (``NeuralGaussianLikelihood.compiled =
+  False``, the same bits), so the same episode; and for the episode also the
+  default random prior against a fixed prior (``fixed_prior=0``: the first
+  tap on prepared states).
 
 ``--curve`` adds the cost curve of docs/benchmarks.md: update (likelihood of
 every particle plus the weight update) and predict time against the number
@@ -40,6 +42,7 @@ default is one OpenBLAS thread per core).
 from __future__ import annotations
 
 import argparse
+import copy
 import os
 import platform
 import sys
@@ -125,13 +128,23 @@ def torch_evaluation(model: NeuralGaussianLikelihood, states, z):
     return run
 
 
+def numpy_tanh(model: NeuralGaussianLikelihood) -> NeuralGaussianLikelihood:
+    """The same model evaluating its hidden layer with ``np.tanh`` (the previous implementation)."""
+    out = copy.copy(model)
+    out.compiled = False
+    return out
+
+
 def episode_runner(
     model, space, fixed: bool, reference: bool, kld: bool = False, initial: int = 20000
 ):
-    """A function running one 10-tap episode (a new Generator each time, seeded in turn)."""
+    """A function running one 10-tap episode (a new Generator each time, seeded in turn).
+
+    ``reference``: the previous implementation, filterpy's resampling and ``np.tanh``.
+    """
     f = ParticleFilter(
         space,
-        model,
+        numpy_tanh(model) if reference else model,
         Translation("position", noise_scale=0.01),
         n_particles=500,
         initial_particles=initial,
@@ -235,7 +248,10 @@ def main() -> None:
     states = f.belief.states
     move = Move({"position": 0.05})
 
-    ref = ParticleFilter(space, model, motion, n_particles=args.particles, reference=True)
+    reference_model = numpy_tanh(model)
+    ref = ParticleFilter(
+        space, reference_model, motion, n_particles=args.particles, reference=True
+    )
     ref.reset(np.random.default_rng(1))
     ref.update(z)
 
@@ -257,21 +273,29 @@ def main() -> None:
             timed(lambda: model.log_likelihood(z, states), args.repeats),
         ),
         (
+            "  reference: np.tanh",
+            timed(lambda: reference_model.log_likelihood(z, states), args.repeats),
+        ),
+        (
             "neural log-likelihood, numpy residuals",
             timed(lambda: GaussianMeanLikelihood.log_likelihood(model, z, states), args.repeats),
         ),
         ("neural log-likelihood, torch (1 thread)", torch_ms),
         ("filter step: predict + update", timed(step, args.repeats)),
-        ("  reference step (filterpy resampling)", timed(reference_step, args.repeats)),
+        (
+            "  reference step (filterpy resampling, np.tanh)",
+            timed(reference_step, args.repeats),
+        ),
         ("  predict (resample, respawn, move)", timed(lambda: f.predict(move), args.repeats)),
         ("  reference predict", timed(lambda: ref.predict(move), args.repeats)),
         ("  update (neural likelihood)", timed(lambda: f.update(z), args.repeats)),
+        ("  reference update (np.tanh)", timed(lambda: ref.update(z), args.repeats)),
         ("summary (agent state)", timed(f.summary, args.repeats)),
     ]
     episodes = [
         (name, timed(episode_runner(model, space, *how), args.episodes))
         for name, *how in (
-            ("episode, reference (filterpy resampling)", False, True),
+            ("episode, reference (filterpy, np.tanh)", False, True),
             ("episode (random prior, as Table B.1)", False, False),
             ("episode (fixed prior, fixed_prior=0)", True, False),
             ("episode (fixed prior and KLD-sampling)", True, False, True),
@@ -293,11 +317,16 @@ def main() -> None:
         f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
     )
     median = {name: float(np.median(ms)) for name, ms in rows}
-    step, ref_step = median["filter step: predict + update"], median[rows[4][0]]
+    step = median["filter step: predict + update"]
+    ref_step = median["  reference step (filterpy resampling, np.tanh)"]
     print(f"step: {step:.3f} ms, reference {ref_step:.3f} ms: {ref_step / step:.2f}x faster")
     update = median["  update (neural likelihood)"]
+    ref_update = median["  reference update (np.tanh)"]
     verdict = "under" if update <= TARGET_UPDATE_MS else "OVER"
-    print(f"update: {update:.3f} ms, {verdict} the {TARGET_UPDATE_MS} ms target")
+    print(
+        f"update: {update:.3f} ms, reference {ref_update:.3f} ms: {ref_update / update:.2f}x "
+        f"faster, {verdict} the {TARGET_UPDATE_MS} ms target"
+    )
     ref_ep, ep, fixed, kld = (median[name] for name, _ in episodes)
     for name, value in (("random prior", ep), ("fixed prior", fixed), ("fixed prior + KLD", kld)):
         verdict = "under" if value <= TARGET_EPISODE_MS else "OVER"

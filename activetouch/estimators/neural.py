@@ -230,7 +230,7 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
         Raises ``ValueError`` if an input variable is missing, arrays differ
         in length, or values are non-finite or not allowed.
         """
-        columns, n = [], None
+        arrays, n = [], None
         for v in self.space:
             if v.name not in states:
                 raise ValueError(
@@ -243,21 +243,33 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
                 raise ValueError(
                     f"states[{v.name!r}] has shape {x.shape}; expected ({n},) like the others"
                 )
-            if not np.all(np.isfinite(x)):
+            if not np.isfinite(x).all():
                 raise ValueError(f"states[{v.name!r}] contains NaN or infinite values")
+            arrays.append(x)
+        # one array filled in place: the columns of each variable's encoding, in turn
+        out = np.zeros((n, self.n_inputs))
+        rows, col = np.arange(n), 0
+        for v, x in zip(self.space, arrays):
             if isinstance(v, DiscreteVariable):
-                idx = v.index_of(x)
-                onehot = np.zeros((n, v.values.size))
-                onehot[np.arange(n), idx] = 1.0
-                columns.append(onehot)
+                idx = np.searchsorted(v.values, x)
+                np.minimum(idx, v.values.size - 1, out=idx)
+                if not (v.values[idx] == x).all():
+                    v.index_of(x)  # raises, naming the values
+                out[rows, col + idx] = 1.0
+                col += v.values.size
                 if v.name in self.ordinal:
-                    columns.append(idx[:, None].astype(float))
+                    out[:, col] = idx
+                    col += 1
             elif v.periodic:
                 theta = 2 * np.pi * (x - v.low) / v.period
-                columns.append(np.stack([np.sin(theta), np.cos(theta)], axis=1))
+                # contiguous, as NumPy's vectorised sin and cos need (strided output takes libm's)
+                out[:, col] = np.sin(theta)
+                out[:, col + 1] = np.cos(theta)
+                col += 2
             else:
-                columns.append(x[:, None])
-        return np.concatenate(columns, axis=1)
+                out[:, col] = x
+                col += 1
+        return out
 
     # -- training ----------------------------------------------------------
     def fit(
