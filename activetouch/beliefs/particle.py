@@ -226,7 +226,10 @@ class ParticleBelief(MixedBelief):
 
         if name not in self._order_cache:
             self._order_cache[name] = self._window_ranks(var, x)
-        m, inside = self._densest_window(var, x, w, *self._order_cache[name])
+        order, right = self._order_cache[name]
+        if not var.periodic:
+            return self._mean_shift_sorted(x, w, order, right, var.resolution / 2)
+        m, inside = self._densest_window(var, x, w, order, right)
         # Flat-kernel mean-shift reaches a fixed point in finitely many steps; the
         # cap only guards against cycling between windows of equal mass.
         for _ in range(100):
@@ -240,6 +243,39 @@ class ParticleBelief(MixedBelief):
                 break
             inside = now
         return m, float(min(np.sum(w[inside]), 1.0))
+
+    @staticmethod
+    def _mean_shift_sorted(
+        x: np.ndarray, w: np.ndarray, order: np.ndarray, right: np.ndarray, half: float
+    ) -> tuple[float, float]:
+        """:meth:`mode`'s mean-shift for a non-periodic variable, window by window in sorted order.
+
+        The same numbers as the masks of the periodic path: ``x - m`` is
+        non-decreasing in ``x`` (rounding is monotone), so the particles with
+        ``-half <= x - m < half`` are a run ``[lo, hi)`` of the sorted
+        particles, found by two binary searches instead of comparisons over
+        all of them; each window's members are taken in index order, as a
+        boolean mask takes them, so that the weighted means and masses are
+        the same sums.
+        """
+        xs, ws = x[order], w[order]
+        cum = np.concatenate([[0.0], np.cumsum(ws)])
+        n = x.size
+        lo = int(np.argmax(cum[right] - cum[:n]))
+        hi = int(right[lo])
+        m = float(xs[lo] + half)  # the densest window's centre, as in _densest_window
+        members = np.sort(order[lo:hi])
+        for _ in range(100):
+            m = float(m + np.dot(w[members], x[members] - m) / w[members].sum())
+            shifted = xs - m
+            now = int(np.searchsorted(shifted, -half, "left")), int(
+                np.searchsorted(shifted, half, "left")
+            )
+            if now == (lo, hi) or not (ws[now[0] : now[1]] > 0).any():
+                break
+            lo, hi = now
+            members = np.sort(order[lo:hi])
+        return m, float(min(np.sum(w[members]), 1.0))
 
     @staticmethod
     def _window_ranks(var: ContinuousVariable, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

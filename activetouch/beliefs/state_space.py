@@ -53,9 +53,10 @@ class DiscreteVariable:
     def index_of(self, x: ArrayLike) -> np.ndarray:
         """Index into :attr:`values` of each value of ``x``; ``ValueError`` for any other value."""
         x = np.asarray(x, dtype=float)
-        idx = np.clip(np.searchsorted(self.values, x), 0, self.values.size - 1)
+        idx = np.searchsorted(self.values, x)  # >= 0; np.clip costs more than the search here
+        np.minimum(idx, self.values.size - 1, out=idx)
         bad = self.values[idx] != x
-        if np.any(bad):
+        if bad.any():
             raise ValueError(
                 f"variable {self.name!r} takes the values {self.values.tolist()}; "
                 f"got {x[bad][:5].tolist()}"
@@ -267,7 +268,7 @@ class StateSpace:
                 raise ValueError(
                     f"states[{v.name!r}] has {x.size} values; expected {n} like the others"
                 )
-            if not np.all(np.isfinite(x)):
+            if not np.isfinite(x).all():
                 raise ValueError(f"states[{v.name!r}] contains NaN or infinite values")
             if isinstance(v, DiscreteVariable):
                 v.index_of(x)

@@ -33,14 +33,14 @@ negative for any particle with a copy (rlabbe/filterpy#290, open).
 """
 
 
-def _checked(weights: ArrayLike, method: str) -> np.ndarray:
-    """Normalised weights whose cumulative sum ends above 1 (see below)."""
+def _checked(weights: ArrayLike, method: str) -> tuple[np.ndarray, np.ndarray]:
+    """Normalised weights whose cumulative sum ends above 1 (see below), and that sum."""
     if method not in METHODS:
         raise ValueError(f"unknown resampling method {method!r}; expected one of {METHODS}")
     w = np.array(weights, dtype=float)
     if w.ndim != 1 or w.size == 0:
         raise ValueError(f"weights must be a non-empty 1-D array, got shape {w.shape}")
-    if not np.all(np.isfinite(w)) or np.any(w < 0):
+    if not np.isfinite(w).all() or (w < 0).any():
         raise ValueError("weights must be finite and >= 0")
     total = w.sum()
     if total <= 0:
@@ -51,12 +51,13 @@ def _checked(weights: ArrayLike, method: str) -> np.ndarray:
     # below the largest position there is none (filterpy's loop raises IndexError).
     # Topping up the last positive weight until the sum exceeds 1 costs a bias of
     # about one ulp of 1 on that one particle.
-    last = int(np.flatnonzero(w)[-1])
-    end = np.cumsum(w)[-1]
-    while end <= 1.0:
-        w[last] += (1.0 - end) + np.finfo(float).eps
-        end = np.cumsum(w)[-1]
-    return w
+    cumulative = np.cumsum(w)
+    if cumulative[-1] <= 1.0:
+        last = int(np.flatnonzero(w)[-1])
+        while cumulative[-1] <= 1.0:
+            w[last] += (1.0 - cumulative[-1]) + np.finfo(float).eps
+            cumulative = np.cumsum(w)
+    return w, cumulative
 
 
 def resample(
@@ -89,16 +90,15 @@ def resample(
     >>> resample([0.1, 0.6, 0.3], np.random.default_rng(0)).tolist()
     [1, 1, 2]
     """
-    w = _checked(weights, method)
+    w, cumulative = _checked(weights, method)
     n = w.size
-    cumulative = np.cumsum(w)
     if method == "multinomial":
         cumulative[-1] = 1.0  # as filterpy: round-off cannot leave a draw above the sum
-        return np.searchsorted(cumulative, rng.random(n)).astype(np.intp)
+        return np.searchsorted(cumulative, rng.random(n)).astype(np.intp, copy=False)
     # filterpy's expressions, so that the positions are the same floats
     offsets = rng.random() if method == "systematic" else rng.random(n)
     positions = (offsets + np.arange(n)) / n
-    return np.searchsorted(cumulative, positions, side="right").astype(np.intp)
+    return np.searchsorted(cumulative, positions, side="right").astype(np.intp, copy=False)
 
 
 def _rebound(function: Callable, rng: np.random.Generator) -> Callable:
@@ -124,7 +124,7 @@ def filterpy_resample(
     >>> filterpy_resample([0.1, 0.6, 0.3], np.random.default_rng(0)).tolist()
     [1, 1, 2]
     """
-    w = _checked(weights, method)
+    w, _ = _checked(weights, method)
     # Imported on first use: filterpy's package imports all of filterpy, scipy.stats
     # included (~1 s), which importing activetouch.estimators should not pay for.
     from filterpy import monte_carlo

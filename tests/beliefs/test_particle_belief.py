@@ -190,6 +190,43 @@ def test_mode_of_all_weight_on_one_particle_survives_rounding_at_the_window_edge
     assert b.mode("position") == (x, 1.0)
 
 
+def mask_mean_shift(b: ParticleBelief, name: str) -> tuple[float, float]:
+    """mode()'s mean-shift with windows as boolean masks over all particles (the periodic
+    path's way, which the non-periodic path's binary searches must reproduce)."""
+    var = b.space[name]
+    x, w, half = b.states[name], b.weights, var.resolution / 2
+    order, right = ParticleBelief._window_ranks(var, x)
+    m, inside = ParticleBelief._densest_window(var, x, w, order, right)
+    for _ in range(100):
+        m = float(m + np.dot(w[inside], x[inside] - m) / w[inside].sum())
+        now = (x - m >= -half) & (x - m < half)
+        if np.array_equal(now, inside) or not np.any(w[now] > 0):
+            break
+        inside = now
+    return m, float(min(np.sum(w[inside]), 1.0))
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    n=st.integers(1, 400),
+    spread=st.sampled_from([0.01, 0.3, 5.0, 40.0]),
+    digits=st.sampled_from([1, 2, 8]),
+    scale=st.sampled_from([0.1, 3.0, 30.0]),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_mode_finds_the_mask_mean_shifts_numbers_bit_for_bit(n, spread, digits, scale, seed):
+    # clusters, repeated values (rounding) and zero weights: the runs of sorted particles
+    # that the binary searches find are the masks' members
+    rng = np.random.default_rng(seed)
+    x = np.round(rng.normal(-20.0, spread, n), digits)
+    lw = rng.normal(0.0, scale, n)
+    lw[rng.random(n) < 0.3] = -np.inf
+    lw[rng.integers(n)] = 0.0
+    b = ParticleBelief(StateSpace([POSITION]), {"position": x}, lw)
+    got, expected = b.mode("position"), mask_mean_shift(b, "position")
+    assert np.array(got).tobytes() == np.array(expected).tobytes()
+
+
 def test_a_resolution_covering_the_circle_gives_the_mean_with_certainty():
     space = StateSpace([ContinuousVariable("angle", 0.0, 360.0, resolution=400.0, periodic=True)])
     b = ParticleBelief(space, {"angle": [10.0, 20.0]})
