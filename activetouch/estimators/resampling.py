@@ -95,10 +95,12 @@ def resample(
     if method == "multinomial":
         cumulative[-1] = 1.0  # as filterpy: round-off cannot leave a draw above the sum
         return np.searchsorted(cumulative, rng.random(n)).astype(np.intp, copy=False)
-    # filterpy's expressions, so that the positions are the same floats
-    offsets = rng.random() if method == "systematic" else rng.random(n)
-    positions = (offsets + np.arange(n)) / n
-    return np.searchsorted(cumulative, positions, side="right").astype(np.intp, copy=False)
+    # filterpy's positions, (offsets + arange(n)) / n, which increase: one merge finds
+    # np.searchsorted(cumulative, positions, side="right") for all of them
+    from activetouch.estimators.kernels.resampling import sorted_search
+
+    offsets = np.array([rng.random()]) if method == "systematic" else rng.random(n)
+    return sorted_search(cumulative, offsets)
 
 
 def _rebound(function: Callable, rng: np.random.Generator) -> Callable:

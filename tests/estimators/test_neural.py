@@ -352,9 +352,10 @@ def test_the_likelihood_is_the_same_whatever_the_blas_thread_setting(model, tmp_
         "from activetouch.estimators import NeuralGaussianLikelihood\n"
         f"m = NeuralGaussianLikelihood.load({str(tmp_path / 'm.pt')!r})\n"
         "rng = np.random.default_rng(0)\n"
-        "s = {'object': rng.integers(1, 4, 3000).astype(float),\n"
-        "     'position': rng.uniform(-5, 5, 3000)}\n"
-        "sys.stdout.write(m.log_likelihood(np.full(6, 50.0), s).tobytes().hex())\n"
+        "for n in (3000, 20000):  # one-thread blocks; larger blocks under limited_threads\n"
+        "    s = {'object': rng.integers(1, 4, n).astype(float),\n"
+        "         'position': rng.uniform(-5, 5, n)}\n"
+        "    sys.stdout.write(m.log_likelihood(np.full(6, 50.0), s).tobytes().hex())\n"
     )
     out = []
     for threads in ("1", "2"):
@@ -362,7 +363,7 @@ def test_the_likelihood_is_the_same_whatever_the_blas_thread_setting(model, tmp_
         run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
         assert run.returncode == 0, run.stderr
         out.append(run.stdout)
-    assert out[0] == out[1] and len(out[0]) == 3000 * 16
+    assert out[0] == out[1] and len(out[0]) == 23000 * 16
 
 
 def test_prepared_states_belong_to_the_weights_they_were_made_with(model, tmp_path):
