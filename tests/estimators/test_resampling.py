@@ -15,7 +15,7 @@ weights = arrays(float, st.integers(1, 60), elements=st.floats(0, 1)).filter(
 )
 
 
-@settings(max_examples=80)
+@settings(max_examples=80, deadline=None)  # the first call loads the compiled merge
 @given(weights, st.integers(0, 2**32 - 1))
 def test_systematic_copies_each_particle_floor_or_ceil_of_n_w_times(w, seed):
     idx = resample(w, np.random.default_rng(seed))
@@ -28,7 +28,7 @@ def test_systematic_copies_each_particle_floor_or_ceil_of_n_w_times(w, seed):
     assert np.all(counts[w == 0] == 0)
 
 
-@settings(max_examples=30)
+@settings(max_examples=30, deadline=None)
 @given(weights, st.sampled_from(METHODS), st.integers(0, 2**32 - 1))
 def test_every_method_returns_valid_indices_of_possible_particles(w, method, seed):
     idx = resample(w, np.random.default_rng(seed), method)
@@ -105,7 +105,7 @@ def test_invalid_weights_and_methods_raise():
         resample([1.0], rng, "residual")
 
 
-@settings(max_examples=60)
+@settings(max_examples=60, deadline=None)
 @given(weights, st.sampled_from(METHODS), st.integers(0, 2**32 - 1))
 def test_the_vectorised_schemes_give_filterpys_indices_from_the_same_numbers(w, method, seed):
     a = resample(w, np.random.default_rng(seed), method)
@@ -119,3 +119,16 @@ def test_the_vectorised_schemes_match_filterpy_on_a_large_peaked_set():
     for method in METHODS:
         a = resample(w, np.random.default_rng(4), method)
         np.testing.assert_array_equal(a, filterpy_resample(w, np.random.default_rng(4), method))
+
+
+@settings(max_examples=100, deadline=None)
+@given(weights, st.booleans(), st.integers(0, 2**32 - 1))
+def test_the_merge_finds_np_searchsorteds_indices(w, stratified, seed):
+    from activetouch.estimators.kernels.resampling import sorted_search
+
+    rng = np.random.default_rng(seed)
+    cumulative = np.cumsum(w / w.sum())
+    offsets = rng.random(w.size) if stratified else np.array([rng.random()])
+    positions = (offsets + np.arange(w.size)) / w.size
+    expected = np.searchsorted(cumulative, positions, side="right")
+    assert np.array_equal(sorted_search(cumulative, offsets), expected)
