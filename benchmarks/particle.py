@@ -308,10 +308,10 @@ def main() -> None:
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}, numpy {np.__version__}, torch {torch.__version__}"
     )
-    print(f"{args.clock + ' time':42s} {'median ms':>10s} {'p10 ms':>8s} {'p90 ms':>8s}")
+    print(f"{args.clock + ' time':48s} {'median ms':>10s} {'p10 ms':>8s} {'p90 ms':>8s}")
     for name, ms in rows:
         p10, p50, p90 = np.percentile(ms, [10, 50, 90])
-        print(f"{name:42s} {p50:10.3f} {p10:8.3f} {p90:8.3f}")
+        print(f"{name:48s} {p50:10.3f} {p10:8.3f} {p90:8.3f}")
     print(
         f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}, "
         f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"

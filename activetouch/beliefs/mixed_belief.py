@@ -57,6 +57,10 @@ class MixedBelief(ABC):
     def weights(self) -> np.ndarray:
         """Normalised weights of the elements, shape ``(n,)``."""
 
+    def _weights(self) -> np.ndarray:
+        """The weights for reading only (subclasses may cache them)."""
+        return self.weights
+
     @abstractmethod
     def _discrete_values(self, name: str) -> np.ndarray:
         """Value of discrete variable ``name`` for every element, shape ``(n,)``."""
@@ -71,7 +75,7 @@ class MixedBelief(ABC):
         if name not in self._index_cache:
             self._index_cache[name] = var.index_of(self._discrete_values(name))
         idx = self._index_cache[name]
-        return np.bincount(idx, weights=self.weights, minlength=var.values.size)
+        return np.bincount(idx, weights=self._weights(), minlength=var.values.size)
 
     def summary(self, step: int) -> AgentState:
         """The agent state: per-variable marginal MAP estimate and its probability.

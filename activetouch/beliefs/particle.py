@@ -95,6 +95,8 @@ class ParticleBelief(MixedBelief):
         self.space = space
         self._states = states
         self._log_w = lw
+        self._weights_of: np.ndarray | None = None  # the log weights _weights_cache is of
+        self._weights_cache = lw
         # What depends on the (read-only) states alone: discrete indices and, per
         # continuous variable, the sort order; shared by copies, which share the states.
         self._index_cache: dict[str, np.ndarray]
@@ -129,7 +131,17 @@ class ParticleBelief(MixedBelief):
     @property
     def weights(self) -> np.ndarray:
         """Normalised weights, shape ``(n,)``, summing to 1."""
-        return np.exp(self._log_w)
+        return self._weights().copy()
+
+    def _weights(self) -> np.ndarray:
+        """``exp`` of the log weights, computed once per update (read-only; the log weights
+        are replaced, never changed in place). The summary, its mode search and the next
+        resampling all read them."""
+        if self._weights_of is not self._log_w:
+            w = np.exp(self._log_w)
+            w.setflags(write=False)
+            self._weights_cache, self._weights_of = w, self._log_w
+        return self._weights_cache
 
     def copy(self) -> ParticleBelief:
         """An independent copy (the particle arrays are shared: they are read-only)."""
@@ -171,12 +183,12 @@ class ParticleBelief(MixedBelief):
     # -- statistics --------------------------------------------------------
     def ess(self) -> float:
         """Effective sample size ``1 / sum(w^2)``, in ``[1, n]``."""
-        w = self.weights
+        w = self._weights()
         return float(1.0 / np.dot(w, w))
 
     def mean(self) -> dict[str, float]:
         """Weighted mean of every continuous variable (the circular mean if periodic)."""
-        w = self.weights
+        w = self._weights()
         out = {}
         for var in self.space.continuous:
             x = self._states[var.name]
@@ -195,7 +207,7 @@ class ParticleBelief(MixedBelief):
         its circular mean, which is the usual linearisation and is accurate
         while the particles cover well under half the circle.
         """
-        w = self.weights
+        w = self._weights()
         mean = self.mean()
         d = np.stack(
             [v.difference(self._states[v.name], mean[v.name]) for v in self.space.continuous]
@@ -215,7 +227,7 @@ class ParticleBelief(MixedBelief):
             Posterior mass in ``[estimate - resolution / 2, estimate + resolution / 2)``.
         """
         var = self._variable(name, ContinuousVariable)
-        x, w = self._states[name], self.weights
+        x, w = self._states[name], self._weights()
         half = var.resolution / 2
         if var.periodic and var.resolution >= var.period:
             return self.mean()[name], 1.0
