@@ -249,9 +249,7 @@ def main() -> None:
     move = Move({"position": 0.05})
 
     reference_model = numpy_tanh(model)
-    ref = ParticleFilter(
-        space, reference_model, motion, n_particles=args.particles, reference=True
-    )
+    ref = ParticleFilter(space, reference_model, motion, n_particles=args.particles, reference=True)
     ref.reset(np.random.default_rng(1))
     ref.update(z)
 

@@ -280,8 +280,9 @@ class ParticleBelief(MixedBelief):
         for _ in range(100):
             m = float(m + np.dot(w[members], x[members] - m) / w[members].sum())
             shifted = xs - m
-            now = int(np.searchsorted(shifted, -half, "left")), int(
-                np.searchsorted(shifted, half, "left")
+            now = (
+                int(np.searchsorted(shifted, -half, "left")),
+                int(np.searchsorted(shifted, half, "left")),
             )
             if now == (lo, hi) or not (ws[now[0] : now[1]] > 0).any():
                 break

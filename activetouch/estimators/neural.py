@@ -263,9 +263,10 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
                 raise ValueError(f"states[{v.name!r}] contains NaN or infinite values")
             arrays.append(x)
         # one array filled in place: the columns of each variable's encoding, in turn
-        out = np.zeros((n, self.n_inputs))
-        rows, col = np.arange(n), 0
-        for v, x in zip(self.space, arrays):
+        n_states = arrays[0].size
+        out = np.zeros((n_states, self.n_inputs))
+        rows, col = np.arange(n_states), 0
+        for v, x in zip(self.space, arrays, strict=True):
             if isinstance(v, DiscreteVariable):
                 idx = np.searchsorted(v.values, x)
                 np.minimum(idx, v.values.size - 1, out=idx)

@@ -341,7 +341,7 @@ def test_the_compiled_tanh_gives_the_numpy_evaluations_bits(model, monkeypatch):
     compiled = model.log_likelihood(z, states), model.mean_observation(states)
     monkeypatch.setattr(model, "compiled", False)
     reference = model.log_likelihood(z, states), model.mean_observation(states)
-    for a, b in zip(compiled, reference):
+    for a, b in zip(compiled, reference, strict=True):
         assert a.tobytes() == b.tobytes()
 
 

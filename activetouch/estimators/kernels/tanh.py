@@ -28,6 +28,7 @@ on the calling thread (no ``parallel``).
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 import numba
@@ -39,8 +40,10 @@ from numba.extending import intrinsic
 _INTERVALS = 16
 _ROWS = 18  # per interval: the offset b, then the coefficients c0..c16
 _OFFSETS = np.array(
-    [0.0, 0.21875, 0.3125, 0.4375, 0.625, 0.875, 1.25, 1.75, 2.5, 3.5, 5.0, 7.0, 10.0, 14.0, 20.0]
-    + [0.0]
+    [
+        *(0.0, 0.21875, 0.3125, 0.4375, 0.625, 0.875, 1.25, 1.75),
+        *(2.5, 3.5, 5.0, 7.0, 10.0, 14.0, 20.0, 0.0),
+    ]
 )
 """NumPy's table's first row, ``b`` per interval, by which the table is found."""
 
@@ -142,11 +145,11 @@ def probe_inputs() -> np.ndarray:
 def _find_table() -> np.ndarray | None:
     """NumPy's coefficient table, as ``(16 * 18,)`` per interval, if it reproduces ``np.tanh``."""
     try:
-        from numpy._core import _multiarray_umath as umath
+        umath = importlib.import_module("numpy._core._multiarray_umath")
     except ImportError:  # NumPy 1.x
-        from numpy.core import _multiarray_umath as umath  # type: ignore[no-redef]
+        umath = importlib.import_module("numpy.core._multiarray_umath")
     try:
-        data = Path(umath.__file__).read_bytes()
+        data = Path(umath.__file__ or "").read_bytes()
     except OSError:
         return None
     x = probe_inputs()
