@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -57,21 +56,6 @@ def _block_rows(width: int, depth: int) -> int:
     ten times the product (docs/benchmarks.md).
     """
     return max(8, min(_SERIAL_GEMM // (width * depth), (_SERIAL_GEMV - 1) // width))
-
-
-_FEW_BLOCKS = 8
-_LARGE_ROWS = 2048
-"""Beyond ``_FEW_BLOCKS`` one-thread blocks, an evaluation runs in blocks of ``_LARGE_ROWS``
-rows under :func:`~activetouch.threads.limited_threads` instead: the same values (every
-product still runs on one thread, and a row's values do not depend on its block), without
-a few microseconds of Python per block (192 blocks for 20,000 states)."""
-
-
-def _blocking(n: int, rows: int) -> tuple[int, contextlib.AbstractContextManager]:
-    """Rows per block for ``n`` rows, and the context to evaluate them in."""
-    if n <= _FEW_BLOCKS * rows:
-        return rows, contextlib.nullcontext()
-    return max(rows, _LARGE_ROWS), limited_threads(1)
 
 
 class PreparedStates(Mapping):
@@ -528,30 +512,28 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
         if self.hidden_size is None:
             raise RuntimeError("the model is not fitted: call fit() or load() first")
         n, width = x.shape[0], self.hidden_size
-        rows, context = _blocking(n, _block_rows(width, max(width, x.shape[1])))
+        rows = _block_rows(width, max(width, x.shape[1]))
         hidden = np.empty((n, width))
         quadratic = np.empty(n)
         if self.compiled:
             from activetouch.estimators.kernels.tanh import add_tanh
-        with context:
-            for start in range(0, n, rows):
-                h = hidden[start : start + rows]
-                np.matmul(x[start : start + rows], self._w1, out=h)
-                if self.compiled:
-                    add_tanh(h, self._b1)  # the same bits as the two lines below
-                else:
-                    h += self._b1
-                    np.tanh(h, out=h)
-                quadratic[start : start + rows] = np.einsum("ij,ij->i", h @ self._gram, h)
+        for start in range(0, n, rows):
+            h = hidden[start : start + rows]
+            np.matmul(x[start : start + rows], self._w1, out=h)
+            if self.compiled:
+                add_tanh(h, self._b1)  # the same bits as the two lines below
+            else:
+                h += self._b1
+                np.tanh(h, out=h)
+            quadratic[start : start + rows] = np.einsum("ij,ij->i", h @ self._gram, h)
         return hidden, quadratic
 
     def _linear_term(self, hidden: np.ndarray, v: np.ndarray) -> np.ndarray:
         """``hidden @ v`` in one-thread blocks (see :func:`_block_rows`)."""
-        rows, context = _blocking(hidden.shape[0], _block_rows(hidden.shape[1], 1))
+        rows = _block_rows(hidden.shape[1], 1)
         out = np.empty(hidden.shape[0])
-        with context:
-            for start in range(0, hidden.shape[0], rows):
-                np.matmul(hidden[start : start + rows], v, out=out[start : start + rows])
+        for start in range(0, hidden.shape[0], rows):
+            np.matmul(hidden[start : start + rows], v, out=out[start : start + rows])
         return out
 
     def log_likelihood(self, observation: Any, states: Any = None) -> np.ndarray:
