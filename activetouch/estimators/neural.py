@@ -172,6 +172,11 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
     array([[0.84, 0.25]])
     """
 
+    compiled = True
+    """Evaluate ``tanh(x W1 + b1)`` with the compiled kernel of
+    :mod:`activetouch.estimators.kernels.tanh` (NumPy's bits, faster); ``False``
+    evaluates it with ``np.tanh`` (the reference path of ``benchmarks/particle.py``)."""
+
     def __init__(
         self,
         space: StateSpace,
@@ -225,7 +230,7 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
         Raises ``ValueError`` if an input variable is missing, arrays differ
         in length, or values are non-finite or not allowed.
         """
-        columns, n = [], None
+        arrays, n = [], None
         for v in self.space:
             if v.name not in states:
                 raise ValueError(
@@ -238,21 +243,34 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
                 raise ValueError(
                     f"states[{v.name!r}] has shape {x.shape}; expected ({n},) like the others"
                 )
-            if not np.all(np.isfinite(x)):
+            if not np.isfinite(x).all():
                 raise ValueError(f"states[{v.name!r}] contains NaN or infinite values")
+            arrays.append(x)
+        # one array filled in place: the columns of each variable's encoding, in turn
+        n_states = arrays[0].size
+        out = np.zeros((n_states, self.n_inputs))
+        rows, col = np.arange(n_states), 0
+        for v, x in zip(self.space, arrays, strict=True):
             if isinstance(v, DiscreteVariable):
-                idx = v.index_of(x)
-                onehot = np.zeros((n, v.values.size))
-                onehot[np.arange(n), idx] = 1.0
-                columns.append(onehot)
+                idx = np.searchsorted(v.values, x)
+                np.minimum(idx, v.values.size - 1, out=idx)
+                if not (v.values[idx] == x).all():
+                    v.index_of(x)  # raises, naming the values
+                out[rows, col + idx] = 1.0
+                col += v.values.size
                 if v.name in self.ordinal:
-                    columns.append(idx[:, None].astype(float))
+                    out[:, col] = idx
+                    col += 1
             elif v.periodic:
                 theta = 2 * np.pi * (x - v.low) / v.period
-                columns.append(np.stack([np.sin(theta), np.cos(theta)], axis=1))
+                # contiguous, as NumPy's vectorised sin and cos need (strided output takes libm's)
+                out[:, col] = np.sin(theta)
+                out[:, col + 1] = np.cos(theta)
+                col += 2
             else:
-                columns.append(x[:, None])
-        return np.concatenate(columns, axis=1)
+                out[:, col] = x
+                col += 1
+        return out
 
     # -- training ----------------------------------------------------------
     def fit(
@@ -447,7 +465,13 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
 
     def _hidden(self, states: States) -> np.ndarray:
         self._require_fit()
-        return np.tanh(self.encode(states) @ self._w1 + self._b1)
+        h = self.encode(states) @ self._w1
+        if not self.compiled:
+            return np.tanh(h + self._b1)
+        from activetouch.estimators.kernels.tanh import add_tanh
+
+        add_tanh(h, self._b1)
+        return h
 
     def mean_observation(self, states: States) -> np.ndarray:
         """Predicted mean observation of each state, ``(n, D)`` in observation units."""
@@ -491,11 +515,16 @@ class NeuralGaussianLikelihood(GaussianMeanLikelihood):
         rows = _block_rows(width, max(width, x.shape[1]))
         hidden = np.empty((n, width))
         quadratic = np.empty(n)
+        if self.compiled:
+            from activetouch.estimators.kernels.tanh import add_tanh
         for start in range(0, n, rows):
             h = hidden[start : start + rows]
             np.matmul(x[start : start + rows], self._w1, out=h)
-            h += self._b1
-            np.tanh(h, out=h)
+            if self.compiled:
+                add_tanh(h, self._b1)  # the same bits as the two lines below
+            else:
+                h += self._b1
+                np.tanh(h, out=h)
             quadratic[start : start + rows] = np.einsum("ij,ij->i", h @ self._gram, h)
         return hidden, quadratic
 

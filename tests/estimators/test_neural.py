@@ -335,6 +335,16 @@ def test_blocked_and_prepared_evaluation_equal_the_plain_expansion_bit_for_bit(m
     np.testing.assert_array_equal(model.log_likelihood(z, prepared), plain)
 
 
+def test_the_compiled_tanh_gives_the_numpy_evaluations_bits(model, monkeypatch):
+    states = random_states(1300, 8)
+    z = truth(random_states(1, 9))[0]
+    compiled = model.log_likelihood(z, states), model.mean_observation(states)
+    monkeypatch.setattr(model, "compiled", False)
+    reference = model.log_likelihood(z, states), model.mean_observation(states)
+    for a, b in zip(compiled, reference, strict=True):
+        assert a.tobytes() == b.tobytes()
+
+
 def test_the_likelihood_is_the_same_whatever_the_blas_thread_setting(model, tmp_path):
     model.save(tmp_path / "m.pt")
     code = (
@@ -342,9 +352,10 @@ def test_the_likelihood_is_the_same_whatever_the_blas_thread_setting(model, tmp_
         "from activetouch.estimators import NeuralGaussianLikelihood\n"
         f"m = NeuralGaussianLikelihood.load({str(tmp_path / 'm.pt')!r})\n"
         "rng = np.random.default_rng(0)\n"
-        "s = {'object': rng.integers(1, 4, 3000).astype(float),\n"
-        "     'position': rng.uniform(-5, 5, 3000)}\n"
-        "sys.stdout.write(m.log_likelihood(np.full(6, 50.0), s).tobytes().hex())\n"
+        "for n in (3000, 20000):  # one-thread blocks; larger blocks under limited_threads\n"
+        "    s = {'object': rng.integers(1, 4, n).astype(float),\n"
+        "         'position': rng.uniform(-5, 5, n)}\n"
+        "    sys.stdout.write(m.log_likelihood(np.full(6, 50.0), s).tobytes().hex())\n"
     )
     out = []
     for threads in ("1", "2"):
@@ -352,7 +363,7 @@ def test_the_likelihood_is_the_same_whatever_the_blas_thread_setting(model, tmp_
         run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
         assert run.returncode == 0, run.stderr
         out.append(run.stdout)
-    assert out[0] == out[1] and len(out[0]) == 3000 * 16
+    assert out[0] == out[1] and len(out[0]) == 23000 * 16
 
 
 def test_prepared_states_belong_to_the_weights_they_were_made_with(model, tmp_path):
@@ -372,7 +383,8 @@ def test_importing_the_estimators_does_not_import_torch_or_filterpy():
     code = (
         "import sys, activetouch.estimators as e; "
         "assert 'torch' not in sys.modules and 'filterpy' not in sys.modules; "
-        "e.NeuralGaussianLikelihood; assert 'torch' in sys.modules"
+        "e.NeuralGaussianLikelihood; assert 'torch' in sys.modules; "
+        "assert 'numba' not in sys.modules  # compiled on first evaluation"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
 
