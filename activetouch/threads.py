@@ -19,7 +19,6 @@ make them many times slower under load.
 from __future__ import annotations
 
 import contextlib
-import multiprocessing
 import os
 import sys
 from collections.abc import Iterator
@@ -82,6 +81,9 @@ def one_thread_in_workers() -> None:
     Does nothing in the main process (which :func:`limited_threads` limits
     around each hot path instead).
     """
+    # imported here: multiprocessing loads socket, which a task's imports must leave out
+    import multiprocessing
+
     global _worker_limited
     if multiprocessing.parent_process() is None:
         return
