@@ -46,7 +46,7 @@ def fast_options(dim: int, kernel: str = "se") -> dict[str, Any]:
     """The ``fast`` configuration's parts for ``dim`` parameters."""
     return {
         "surrogate": GPSurrogate(kernel, refit_growth=0.05),
-        "optimiser": Direct(maxfun=150 * dim, mean_starts=2, polish=False),
+        "optimiser": Direct(maxfun=150 * dim, mean_starts=2, polish=False, batched=True),
     }
 
 

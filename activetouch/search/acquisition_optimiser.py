@@ -19,6 +19,7 @@ from botorch.acquisition import AcquisitionFunction
 from botorch.optim import optimize_acqf
 from scipy.optimize import direct, minimize
 
+from activetouch.search.batched_direct import batched_direct
 from activetouch.search.gp_posterior import POLISHED_STARTS, PosteriorEvaluator, polish_mean
 from activetouch.search.optimiser import check_int
 
@@ -115,19 +116,31 @@ class Direct(AcquisitionOptimiser):
         Data points polished in the search for the posterior-mean maximum (>= 1).
     polish : bool
         Polish DIRECT's best point by L-BFGS-B (finite differences) on the acquisition.
+    batched : bool
+        Run :func:`~activetouch.search.batched_direct.batched_direct`, which
+        evaluates each DIRECT iteration's points in one call (one matrix
+        product of the closed-form posterior), instead of SciPy's DIRECT, one
+        call per point. The same method, other candidates: off by default.
 
     Examples
     --------
     >>> Direct(maxfun=300).options
     {'optimiser': 'Direct', 'maxfun': 300, 'mean_starts': 5, 'polish': True}
+    >>> Direct(batched=True).options["batched"]
+    True
     """
 
     def __init__(
-        self, maxfun: int | None = None, mean_starts: int = POLISHED_STARTS, polish: bool = True
+        self,
+        maxfun: int | None = None,
+        mean_starts: int = POLISHED_STARTS,
+        polish: bool = True,
+        batched: bool = False,
     ) -> None:
         self.maxfun = None if maxfun is None else check_int(maxfun, "maxfun", 10)
         self.mean_starts = check_int(mean_starts, "mean_starts", 1)
         self.polish = bool(polish)
+        self.batched = bool(batched)
 
     def budget(self, dim: int) -> int:
         """DIRECT's evaluations for ``dim`` parameters."""
@@ -140,8 +153,14 @@ class Direct(AcquisitionOptimiser):
             return -float(f(v[None, :])[0])
 
         box = [(0.0, 1.0)] * proposal.dim
-        res = direct(neg, box, maxfun=self.budget(proposal.dim), locally_biased=False, len_tol=1e-8)
-        best_u, best_v = np.clip(res.x, 0.0, 1.0), neg(np.clip(res.x, 0.0, 1.0))
+        if self.batched:
+            x, value, _ = batched_direct(lambda u: -f(u), proposal.dim, self.budget(proposal.dim))
+            best_u, best_v = x, value
+        else:
+            res = direct(
+                neg, box, maxfun=self.budget(proposal.dim), locally_biased=False, len_tol=1e-8
+            )
+            best_u, best_v = np.clip(res.x, 0.0, 1.0), neg(np.clip(res.x, 0.0, 1.0))
         if not self.polish:
             return best_u
         polished = minimize(neg, best_u, method="L-BFGS-B", bounds=box)
@@ -164,12 +183,16 @@ class Direct(AcquisitionOptimiser):
 
     @property
     def options(self) -> dict[str, Any]:
-        return {
+        options: dict[str, Any] = {
             "optimiser": "Direct",
             "maxfun": self.maxfun,
             "mean_starts": self.mean_starts,
             "polish": self.polish,
         }
+        # recorded only when on, so the configurations of earlier trial logs stay as they were
+        if self.batched:
+            options["batched"] = True
+        return options
 
 
 class OptimizeAcqf(AcquisitionOptimiser):

@@ -98,7 +98,9 @@ def stratified_design(n: int, dim: int, rng: np.random.Generator) -> np.ndarray:
 def _torch_context(threads: int | None, seed: int) -> Iterator[None]:
     """Seeded torch randomness and thread limits (torch and BLAS), all restored afterwards."""
     with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(seed)
+        # the CPU generator only (what fork_rng restores): torch.manual_seed would also queue
+        # the seeding of CUDA, XPU and MTIA, recording a stack trace for each, every step
+        torch.default_generator.manual_seed(seed)
         with limited_threads(threads) if threads is not None else contextlib.nullcontext():
             yield
 
@@ -222,6 +224,10 @@ class BayesOpt(Optimiser):
     polish, mean_starts : bool, int
         With ``optimiser="direct"``: polish DIRECT's point by L-BFGS-B, and
         how many data points start the posterior-mean search (5).
+    batched : bool
+        With ``optimiser="direct"``: evaluate each DIRECT iteration's points
+        in one call (:func:`~activetouch.search.batched_direct.batched_direct`)
+        instead of SciPy's DIRECT, one call per point (other candidates).
     surrogate : Surrogate, optional
         The model and its fit, instead of the default ``GPSurrogate``.
     objective : botorch PosteriorTransform, optional
@@ -278,6 +284,7 @@ class BayesOpt(Optimiser):
         refit_growth: float = 0.0,
         polish: bool = True,
         mean_starts: int = POLISHED_STARTS,
+        batched: bool = False,
         surrogate: Surrogate | None = None,
         objective: PosteriorTransform | None = None,
         n_outputs: int = 1,
@@ -344,7 +351,7 @@ class BayesOpt(Optimiser):
         self.optimiser = optimiser if isinstance(optimiser, str) else "custom"
         self.acquisition_optimiser: AcquisitionOptimiser = (
             (
-                Direct(maxfun, mean_starts=mean_starts, polish=polish)
+                Direct(maxfun, mean_starts=mean_starts, polish=polish, batched=batched)
                 if optimiser == "direct"
                 else OptimizeAcqf(num_restarts, raw_samples)
             )
@@ -387,7 +394,13 @@ class BayesOpt(Optimiser):
         # configuration (and the trial logs written with it) of a plain BayesOpt stays as it was
         lighter = {"refit_growth": float(refit_growth), "polish": bool(polish)}
         lighter["mean_starts"] = check_int(mean_starts, "mean_starts", 1)
-        defaults = {"refit_growth": 0.0, "polish": True, "mean_starts": POLISHED_STARTS}
+        lighter["batched"] = bool(batched)
+        defaults = {
+            "refit_growth": 0.0,
+            "polish": True,
+            "mean_starts": POLISHED_STARTS,
+            "batched": False,
+        }
         self.options.update({k: v for k, v in lighter.items() if v != defaults[k]})
         if surrogate is not None:
             self.options["surrogate"] = surrogate.options
