@@ -66,6 +66,30 @@ class AgentState:
             MappingProxyType({k: float(v) for k, v in self.probability.items()}),
         )
 
+    @classmethod
+    def of_checked(
+        cls, estimate: dict[str, float], probability: dict[str, float], step: int
+    ) -> AgentState:
+        """The state of float estimates and probabilities an estimator has already checked.
+
+        For an estimator's :meth:`summary` on every tap: the same state as the
+        constructor's, without its checks and copies. ``estimate`` and
+        ``probability`` must be fresh dicts of Python floats for the same
+        variables, the probabilities in [0, 1].
+
+        Examples
+        --------
+        >>> AgentState.of_checked({"object": 2.0}, {"object": 0.9}, 1) == AgentState(
+        ...     {"object": 2}, {"object": 0.9}, 1)
+        True
+        """
+        state = object.__new__(cls)
+        object.__setattr__(state, "estimate", MappingProxyType(estimate))
+        object.__setattr__(state, "probability", MappingProxyType(probability))
+        object.__setattr__(state, "step", step)
+        object.__setattr__(state, "belief", None)
+        return state
+
     @property
     def variables(self) -> tuple[str, ...]:
         """Names of the state variables, in the estimator's order."""

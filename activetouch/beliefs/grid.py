@@ -132,8 +132,12 @@ class GridBelief:
         self._names = tuple(names)
         self.shape = tuple(len(a) for a in axes)
         self._others = _other_axes(len(axes))
+        # the largest log probability once normalised (None: not known), which summary() reuses
+        self._max: float | None = None
         if log_prob is None:
-            self._log = np.full(self.shape, -np.log(self.size))
+            fill = -np.log(self.size)
+            self._log = np.full(self.shape, fill)
+            self._max = fill
         else:
             lp = np.array(log_prob, dtype=float)
             self._check_log_array(lp, "log_prob")
@@ -175,6 +179,7 @@ class GridBelief:
         out._axes, out._names, out.shape = self._axes, self._names, self.shape
         out._others = self._others
         out._log = self._log.copy()
+        out._max = self._max
         return out
 
     # -- probabilities -----------------------------------------------------
@@ -228,13 +233,14 @@ class GridBelief:
         """
         est, prob = {}, {}
         # every marginal from one exp(log - max), the array marginal() computes for each
-        e = np.exp(self._log - self._log.max())
+        top = self._log.max() if self._max is None else self._max
+        e = np.exp(self._log - top)
         for axis, name, others in zip(self._axes, self._names, self._others, strict=True):
             p = np.add.reduce(e, axis=others) if others else e  # = e.sum(axis=others)
             p = p / np.add.reduce(p, axis=None)
             k = int(p.argmax())
             est[name], prob[name] = float(axis.values[k]), float(p[k])
-        return AgentState(est, prob, step)
+        return AgentState.of_checked(est, prob, step)
 
     # -- operations --------------------------------------------------------
     def update(self, log_likelihood: ArrayLike) -> None:
@@ -246,7 +252,9 @@ class GridBelief:
             Shape :attr:`shape` (or flat, of length :attr:`size`). ``-inf`` is
             allowed for impossible cells; NaN and ``+inf`` are not.
         """
-        ll = np.asarray(log_likelihood, dtype=float)
+        ll = log_likelihood
+        if type(ll) is not np.ndarray or ll.dtype != np.float64:
+            ll = np.asarray(ll, dtype=float)
         if ll.shape != self.shape:
             if ll.ndim == 1 and ll.size == self.size:
                 ll = ll.reshape(self.shape)
@@ -255,11 +263,12 @@ class GridBelief:
                     f"log-likelihood has shape {ll.shape}; expected {self.shape} "
                     f"(axes {list(self._names)}) or ({self.size},)"
                 )
-        self._check_log_array(ll, "log-likelihood")
         new = self._log + ll
         top = new.max()
-        # neither term holds NaN or +inf, so no finite cell means a largest cell of -inf
-        if top == -np.inf:
+        # the belief holds no NaN or +inf, so a finite maximum means the likelihood holds
+        # neither (np.max propagates NaN): one pass checks the input in the usual case
+        if not math.isfinite(top):
+            self._check_log_array(ll, "log-likelihood")
             raise ValueError(
                 "the observation has zero likelihood under every state with non-zero "
                 "belief; the belief cannot be updated"
@@ -286,7 +295,7 @@ class GridBelief:
         """
         i = self.axis_index(name)
         delta = float(delta)
-        if not np.isfinite(delta):
+        if not math.isfinite(delta):
             raise ValueError(f"shift along {name!r} must be finite, got {delta}")
         axis = self._axes[i]
         if len(axis) == 1:
@@ -295,7 +304,7 @@ class GridBelief:
         if cells == 0:
             return
         if axis.periodic:
-            self._log = np.roll(self._log, cells, axis=i)
+            self._log = np.roll(self._log, cells, axis=i)  # the same cells: the same maximum
             return
         n = len(axis)
         fill = -np.log(self.size)
@@ -323,10 +332,14 @@ class GridBelief:
             raise ValueError(f"{what} contains +inf")
 
     def _normalise(self, top: float | None = None) -> None:
+        if top is None:
+            top = self._log.max()
         z = _logsumexp(self._log, top)
-        if not np.isfinite(z):
+        if not math.isfinite(z):
             raise ValueError("belief has no finite mass; every cell is impossible")
         self._log -= z
+        # rounding is monotone, so the largest of the (log - z) is (largest log) - z exactly
+        self._max = top - z
 
     def __repr__(self) -> str:
         dims = " x ".join(f"{a.name}[{len(a)}]" for a in self._axes)

@@ -20,7 +20,12 @@ from botorch.optim import optimize_acqf
 from scipy.optimize import direct, minimize
 
 from activetouch.search.batched_direct import batched_direct
-from activetouch.search.gp_posterior import POLISHED_STARTS, PosteriorEvaluator, polish_mean
+from activetouch.search.gp_posterior import (
+    POLISHED_STARTS,
+    ClosedFormPosterior,
+    PosteriorEvaluator,
+    polish_mean,
+)
 from activetouch.search.optimiser import check_int
 
 
@@ -91,9 +96,20 @@ class AcquisitionOptimiser(ABC):
         return {"optimiser": type(self).__name__}
 
 
-def _best_training_point(posterior: PosteriorEvaluator) -> tuple[np.ndarray, np.ndarray, float]:
-    """The training inputs' order by posterior mean (best first), the best one and its mean."""
-    train_mean = posterior.mean_values(posterior.train_x)
+def _best_training_point(
+    posterior: PosteriorEvaluator, identity: bool = False
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """The training inputs' order by posterior mean (best first), the best one and its mean.
+
+    With ``identity``, a closed-form posterior's means at the data come from
+    :meth:`~activetouch.search.gp_posterior.ClosedFormPosterior.train_mean` (O(n), equal
+    to rounding) instead of the kernel between the data (O(n^2)).
+    """
+    train_mean = (
+        posterior.train_mean()
+        if identity and isinstance(posterior, ClosedFormPosterior)
+        else posterior.mean_values(posterior.train_x)
+    )
     best = int(np.argmax(train_mean))
     order = np.argsort(train_mean)[::-1]
     return order, posterior.train_x[best].copy(), float(train_mean[best])
@@ -120,7 +136,9 @@ class Direct(AcquisitionOptimiser):
         Run :func:`~activetouch.search.batched_direct.batched_direct`, which
         evaluates each DIRECT iteration's points in one call (one matrix
         product of the closed-form posterior), instead of SciPy's DIRECT, one
-        call per point. The same method, other candidates: off by default.
+        call per point, and ranks the data by their posterior means from
+        ``K alpha = y - noise alpha`` (O(n)) instead of the kernel between
+        them (O(n^2)). The same method, other candidates: off by default.
 
     Examples
     --------
@@ -174,7 +192,7 @@ class Direct(AcquisitionOptimiser):
         mean_acqf: Callable[[], AcquisitionFunction],
         seeded: Callable[[], contextlib.AbstractContextManager[None]] = contextlib.nullcontext,
     ) -> tuple[np.ndarray, float]:
-        order, u, value = _best_training_point(posterior)
+        order, u, value = _best_training_point(posterior, identity=self.batched)
         for start in posterior.train_x[order[: self.mean_starts]]:
             x, v = polish_mean(posterior, start)
             if v > value:

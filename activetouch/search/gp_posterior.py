@@ -160,6 +160,16 @@ class ClosedFormPosterior:
         self._linv = linv
         self._linv_t = np.ascontiguousarray(linv.T)
         self._alpha = self._linv_t @ (linv @ (targets - self.constant))
+        self._targets = targets
+
+    def train_mean(self) -> np.ndarray:
+        """Posterior mean at the training inputs (n,), in return units, in O(n).
+
+        ``K alpha = (y - c) - noise alpha`` for ``alpha = (K + noise I)^-1 (y - c)``,
+        so the mean at the data needs no kernel matrix; it equals
+        ``mean_values(train_x)`` to rounding (not bit for bit).
+        """
+        return self.y_mean + self.y_std * (self._targets - self.noise * self._alpha)
 
     def extends(self, base: ClosedFormPosterior) -> bool:
         """Whether ``base`` is this GP on the first of its training points, same hyperparameters."""

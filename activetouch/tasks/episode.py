@@ -106,20 +106,23 @@ def run_episode(
     observation = world.reset(rng)
     true_states, actions, states = [dict(world.true_state)], [], []
     decision: Decision | None = None
+    # the bound methods once, not per tap: the loop's own overhead is a share of a fast step
+    update, summary, decide, act = estimator.update, estimator.summary, policy.decide, world.act
+    needs_belief = policy.needs_belief
     while decision is None:
-        estimator.update(observation)
-        state = estimator.summary()
+        update(observation)
+        state = summary()
         states.append(state)
-        if policy.needs_belief:
+        if needs_belief:
             state = replace(state, belief=estimator.belief)
-        action = policy.decide(state)
+        action = decide(state)
         if isinstance(action, Decision):
             decision = action
         elif len(states) >= max_steps:
             decision = Decision(dict(state.estimate), forced=True)
         elif isinstance(action, Move):
             actions.append(action)
-            observation = world.act(action)
+            observation = act(action)
             if action.restart:
                 estimator.reset(rng)
             else:
