@@ -97,7 +97,10 @@ class AgentState:
 
     def require(self, *names: str) -> None:
         """Raise ``ValueError`` unless every name is a variable of this state."""
-        missing = [n for n in names if n not in self.estimate]
+        estimate = self.estimate
+        if all(n in estimate for n in names):
+            return
+        missing = [n for n in names if n not in estimate]
         if missing:
             raise ValueError(
                 f"agent state has no variable(s) {missing}; it has {list(self.estimate)}"

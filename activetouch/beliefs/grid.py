@@ -134,10 +134,11 @@ class GridBelief:
         self._others = _other_axes(len(axes))
         # the largest log probability once normalised (None: not known), which summary() reuses
         self._max: float | None = None
+        # a uniform prior's log probability of one cell: the prior, and what a shift fills in
+        self._fill = -np.log(self.size)
         if log_prob is None:
-            fill = -np.log(self.size)
-            self._log = np.full(self.shape, fill)
-            self._max = fill
+            self._log = np.full(self.shape, self._fill)
+            self._max = self._fill
         else:
             lp = np.array(log_prob, dtype=float)
             self._check_log_array(lp, "log_prob")
@@ -179,7 +180,7 @@ class GridBelief:
         out._axes, out._names, out.shape = self._axes, self._names, self.shape
         out._others = self._others
         out._log = self._log.copy()
-        out._max = self._max
+        out._max, out._fill = self._max, self._fill
         return out
 
     # -- probabilities -----------------------------------------------------
@@ -306,17 +307,19 @@ class GridBelief:
         if axis.periodic:
             self._log = np.roll(self._log, cells, axis=i)  # the same cells: the same maximum
             return
-        n = len(axis)
-        fill = -np.log(self.size)
-        out = np.full_like(self._log, fill)
+        n, fill = len(axis), self._fill
+        out = np.empty(self.shape)
         if abs(cells) < n:
-            src = [slice(None)] * self._log.ndim
-            dst = [slice(None)] * self._log.ndim
+            # the cells that enter get the uniform prior's mass, the others move along axis i
+            head = (slice(None),) * i
             if cells > 0:
-                src[i], dst[i] = slice(0, n - cells), slice(cells, n)
+                out[(*head, slice(0, cells))] = fill
+                out[(*head, slice(cells, n))] = self._log[(*head, slice(0, n - cells))]
             else:
-                src[i], dst[i] = slice(-cells, n), slice(0, n + cells)
-            out[tuple(dst)] = self._log[tuple(src)]
+                out[(*head, slice(n + cells, n))] = fill
+                out[(*head, slice(0, n + cells))] = self._log[(*head, slice(-cells, n))]
+        else:
+            out.fill(fill)
         self._log = out
         self._normalise()
 

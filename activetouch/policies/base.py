@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 
 import numpy as np
@@ -75,7 +76,7 @@ class ThresholdPolicy(DecisionMaker):
         self.where = where
         self.what = what
         self.max_steps = None if max_steps is None else int(max_steps)
-        if resolution is not None and not (np.isfinite(resolution) and resolution > 0):
+        if resolution is not None and not (math.isfinite(resolution) and resolution > 0):
             raise ValueError(f"resolution must be a positive number, got {resolution}")
         self.resolution = None if resolution is None else float(resolution)
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
 from activetouch.beliefs import AgentState
 from activetouch.policies.base import ThresholdPolicy
@@ -38,9 +38,9 @@ class ActiveFocal(ThresholdPolicy):
         resolution: float | None = None,
     ) -> None:
         super().__init__(threshold, where, what, max_steps, resolution)
-        if not np.isfinite(focal_point):
-            raise ValueError(f"focal point must be finite, got {focal_point}")
         self.focal_point = float(focal_point)
+        if not math.isfinite(self.focal_point):
+            raise ValueError(f"focal point must be finite, got {focal_point}")
 
     def move(self, state: AgentState) -> float:
         return self.focal_point - state.estimate[self.where]

@@ -35,8 +35,9 @@ def check_thetas(
         raise ValueError(
             f"theta must be finite ({', '.join(names)}) values, got shape {np.shape(thetas)}"
         )
-    outside = ((t < lo - 1e-9) | (t > hi + 1e-9)).any(axis=1)
-    if outside.any():
+    bad = (t < lo - 1e-9) | (t > hi + 1e-9)
+    if bad.any():
+        outside = bad.any(axis=1)
         raise ValueError(
             f"theta {t[outside][0].tolist()} is outside the bounds {lo.tolist()}..{hi.tolist()}"
         )
