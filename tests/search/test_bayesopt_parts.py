@@ -128,14 +128,18 @@ def test_cholesky_falls_back_to_jitter_on_a_singular_matrix():
     np.testing.assert_allclose(chol @ chol.T, k, atol=1e-6)
 
 
-def test_the_lighter_schedule_resumes_exactly(tmp_path):
+@pytest.mark.parametrize("batched", [False, True])
+def test_the_lighter_schedule_resumes_exactly(tmp_path, batched):
     f = benchmark("branin")
     log = tmp_path / "bo.jsonl"
 
     def bo():
-        return BayesOpt(f.bounds, n_init=4, maxfun=100, refit_growth=0.3, polish=False, rng=3)
+        return BayesOpt(
+            f.bounds, n_init=4, maxfun=100, refit_growth=0.3, polish=False, batched=batched, rng=3
+        )
 
     assert bo().options["refit_growth"] == 0.3 and "refit_growth" not in BayesOpt(BOX).options
+    assert bo().options.get("batched", False) == batched and "batched" not in BayesOpt(BOX).options
     full = optimise(f, bo(), trials=10)
     with pytest.raises(RuntimeError):
         optimise(FailAfter(f, 7), bo(), trials=10, log=log)
@@ -153,3 +157,12 @@ def test_steps_without_a_refit_extend_the_last_factor(kernel):
     u = np.random.default_rng(0).random((30, 2))
     for a, b in zip(s.posterior(u), fresh(u), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-10)
+
+
+def test_the_posterior_mean_at_the_data_by_the_identity():
+    bo = BayesOpt(BOX, n_init=8, rng=4)
+    run(bo, 12)
+    post = bo._fit().posterior
+    np.testing.assert_allclose(
+        post.train_mean(), post.mean_values(post.train_x), rtol=1e-9, atol=1e-9
+    )
