@@ -35,7 +35,7 @@ def test_one_call_per_iteration_and_the_budget():
         calls.append(len(u))
         return np.sum((u - [0.2, 0.6, 0.9]) ** 2, axis=1)
 
-    x, value, n = batched_direct(f, 3, maxfun=600)
+    x, _, n = batched_direct(f, 3, maxfun=600)
     assert sum(calls) == n and calls[0] == 1 and max(calls) > 6  # several rectangles per call
     assert sum(calls[:-1]) < 600 <= n
     np.testing.assert_allclose(x, [0.2, 0.6, 0.9], atol=0.02)
