@@ -13,9 +13,10 @@ Configurations:
 - ``default``: ``BayesOpt`` as the registry builds it (every step refits,
   DIRECT with 500 d closed-form evaluations, 5 polished mean starts): the
   reference every other figure is divided by, in the same invocation;
-- ``fast``: :data:`FAST`, the same parts with a lighter schedule: refit the
+- ``fast``: :func:`fast_options`, the same parts with a lighter schedule: refit the
   hyperparameters when the data have grown by 5% (``GPSurrogate(refit_growth=0.05)``),
-  DIRECT with 150 d evaluations and no L-BFGS-B polish of its point, 2 polished
+  DIRECT with 150 d evaluations, batched (one posterior call per DIRECT iteration,
+  ``Direct(batched=True)``) and no L-BFGS-B polish of its point, 2 polished
   starts for the posterior-mean maximum;
 - ``botorch``: ``optimiser="botorch"`` (BoTorch's ``optimize_acqf``, 4 restarts
   from 128 raw samples), the plain BoTorch loop.
