@@ -82,10 +82,15 @@ def _other_axes(ndim: int) -> tuple[tuple[int, ...], ...]:
     return tuple(tuple(j for j in range(ndim) if j != i) for i in range(ndim))
 
 
+def _amax(a: np.ndarray) -> float:
+    """``a.max()`` (NaN if any is NaN), without ndarray.max's Python wrapper."""
+    return np.maximum.reduce(a, axis=None)
+
+
 def _logsumexp(a: np.ndarray, m: float | None = None) -> float:
     """``log(sum(exp(a)))``; ``m`` is ``a.max()`` when the caller has it already."""
     if m is None:
-        m = a.max()
+        m = _amax(a)
     if not math.isfinite(m):
         return float(m)
     # np.add.reduce is what ndarray.sum calls, without its Python wrapper
@@ -234,7 +239,7 @@ class GridBelief:
         """
         est, prob = {}, {}
         # every marginal from one exp(log - max), the array marginal() computes for each
-        top = self._log.max() if self._max is None else self._max
+        top = _amax(self._log) if self._max is None else self._max
         e = np.exp(self._log - top)
         for axis, name, others in zip(self._axes, self._names, self._others, strict=True):
             p = np.add.reduce(e, axis=others) if others else e  # = e.sum(axis=others)
@@ -265,7 +270,7 @@ class GridBelief:
                     f"(axes {list(self._names)}) or ({self.size},)"
                 )
         new = self._log + ll
-        top = new.max()
+        top = _amax(new)
         # the belief holds no NaN or +inf, so a finite maximum means the likelihood holds
         # neither (np.max propagates NaN): one pass checks the input in the usual case
         if not math.isfinite(top):
@@ -336,7 +341,7 @@ class GridBelief:
 
     def _normalise(self, top: float | None = None) -> None:
         if top is None:
-            top = self._log.max()
+            top = _amax(self._log)
         z = _logsumexp(self._log, top)
         if not math.isfinite(z):
             raise ValueError("belief has no finite mass; every cell is impossible")

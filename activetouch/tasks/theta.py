@@ -31,12 +31,13 @@ def check_thetas(
     lo, hi = bounds
     t = np.asarray(thetas, dtype=float)
     t = t.reshape(1, -1) if t.ndim == 1 else np.atleast_2d(t)
-    if t.ndim != 2 or t.shape[1] != lo.size or not np.isfinite(t).all():
+    # the reductions without ndarray.all/any's Python wrappers: a policy is built per episode
+    if t.ndim != 2 or t.shape[1] != lo.size or not np.logical_and.reduce(np.isfinite(t), None):
         raise ValueError(
             f"theta must be finite ({', '.join(names)}) values, got shape {np.shape(thetas)}"
         )
     bad = (t < lo - 1e-9) | (t > hi + 1e-9)
-    if bad.any():
+    if np.logical_or.reduce(bad, None):
         outside = bad.any(axis=1)
         raise ValueError(
             f"theta {t[outside][0].tolist()} is outside the bounds {lo.tolist()}..{hi.tolist()}"
