@@ -93,7 +93,11 @@ def main() -> None:
     parser.add_argument("--loop-case", type=int, help=argparse.SUPPRESS)  # a reference round
     args = parser.parse_args()
     if args.loop_case is not None:
-        rate, digest = loop_case(CurvatureTask(c=0.1), args.loop_case)
+        # a warm-up round first, as the in-process rounds have had: a fresh process's first
+        # episodes pay for caches and lazy imports, which would favour the other side
+        task = CurvatureTask(c=0.1)
+        loop_case(task, args.loop_case)
+        rate, digest = loop_case(task, args.loop_case)
         print(rate, digest)
         return
     print(
@@ -143,7 +147,7 @@ LOOP_CASES = (("at (0.35, -20 mm)", 1000), ("over the parameter box", 300))
 
 
 def loop_case(task: CurvatureTask, case: int) -> tuple[float, str]:
-    """Episodes/s of one round of a generic-loop case, and a digest of its episodes."""
+    """Episodes per CPU second of one round of a generic-loop case, and its episodes' digest."""
     m = LOOP_CASES[case][1]
     rng = np.random.default_rng(9)
     lo, hi = task.param_bounds
@@ -151,7 +155,10 @@ def loop_case(task: CurvatureTask, case: int) -> tuple[float, str]:
     # the generators are made before the clock starts: a SeedSequence costs about a fifth
     # of a short episode, and it is numpy's time, not the loop's
     rngs = [np.random.default_rng([9, i]) for i in range(m)]
-    eps, t = timed(lambda: [task.episode(th, r) for th, r in zip(thetas, rngs, strict=True)])
+    # CPU time: on the shared machine, wall time mostly measures the other processes
+    start = time.process_time()
+    eps = [task.episode(th, r) for th, r in zip(thetas, rngs, strict=True)]
+    t = time.process_time() - start
     seen = [
         (e.taps, e.decision.estimate["object"], [s.probability["object"] for s in e.states])
         for e in eps
