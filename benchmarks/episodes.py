@@ -13,8 +13,9 @@ Measures, once the simulated datasets and likelihood tables are cached:
 - the generic object-oriented loop (run_episode) on the curvature task, at one
   policy and over the box; with ``--loop-reference DIR`` (another checkout's
   package, e.g. ``git archive`` of the commit before a change) beside that
-  checkout's loop in alternating subprocess rounds, as a ratio, with the
-  episodes' digests compared;
+  checkout's loop in alternating subprocess rounds (each after a warm-up
+  round; episodes per CPU second, generators made before the clock starts),
+  as a ratio, with the episodes' digests compared;
 - contour-following episodes per second with the vectorised engine
   (:class:`~activetouch.tasks.contour_batch.ContourEngine`) beside the generic
   loop on the same per-episode draws (ratio; returns checked identical).
