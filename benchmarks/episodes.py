@@ -17,8 +17,9 @@ Measures, once the simulated datasets and likelihood tables are cached:
 - the generic object-oriented loop (run_episode) on the curvature task, at one
   policy and over the box; with ``--loop-reference DIR`` (another checkout's
   package, e.g. ``git archive`` of the commit before a change) beside that
-  checkout's loop in alternating subprocess rounds, as a ratio, with the
-  episodes' digests compared;
+  checkout's loop in alternating subprocess rounds (each after a warm-up
+  round; episodes per CPU second, generators made before the clock starts),
+  as a ratio, with the episodes' digests compared;
 - contour-following episodes per second with the engine
   (:class:`~activetouch.tasks.contour_batch.ContourEngine`, its compiled
   kernel) beside its numpy path (``run(reference=True)``) and the generic
@@ -111,7 +112,11 @@ def main() -> None:
     parser.add_argument("--loop-case", type=int, help=argparse.SUPPRESS)  # a reference round
     args = parser.parse_args()
     if args.loop_case is not None:
-        rate, digest = loop_case(CurvatureTask(c=0.1), args.loop_case)
+        # a warm-up round first, as the in-process rounds have had: a fresh process's first
+        # episodes pay for caches and lazy imports, which would favour the other side
+        task = CurvatureTask(c=0.1)
+        loop_case(task, args.loop_case)
+        rate, digest = loop_case(task, args.loop_case)
         print(rate, digest)
         return
     print(
@@ -167,14 +172,18 @@ LOOP_CASES = (("at (0.35, -20 mm)", 1000), ("over the parameter box", 300))
 
 
 def loop_case(task: CurvatureTask, case: int) -> tuple[float, str]:
-    """Episodes/s of one round of a generic-loop case, and a digest of its episodes."""
+    """Episodes per CPU second of one round of a generic-loop case, and its episodes' digest."""
     m = LOOP_CASES[case][1]
     rng = np.random.default_rng(9)
     lo, hi = task.param_bounds
     thetas = np.tile([0.35, -20.0], (m, 1)) if case == 0 else lo + (hi - lo) * rng.random((m, 2))
-    eps, t = timed(
-        lambda: [task.episode(th, np.random.default_rng([9, i])) for i, th in enumerate(thetas)]
-    )
+    # the generators are made before the clock starts: a SeedSequence costs about a fifth
+    # of a short episode, and it is numpy's time, not the loop's
+    rngs = [np.random.default_rng([9, i]) for i in range(m)]
+    # CPU time: on the shared machine, wall time mostly measures the other processes
+    start = time.process_time()
+    eps = [task.episode(th, r) for th, r in zip(thetas, rngs, strict=True)]
+    t = time.process_time() - start
     seen = [
         (e.taps, e.decision.estimate["object"], [s.probability["object"] for s in e.states])
         for e in eps

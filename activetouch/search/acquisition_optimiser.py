@@ -19,7 +19,13 @@ from botorch.acquisition import AcquisitionFunction
 from botorch.optim import optimize_acqf
 from scipy.optimize import direct, minimize
 
-from activetouch.search.gp_posterior import POLISHED_STARTS, PosteriorEvaluator, polish_mean
+from activetouch.search.batched_direct import batched_direct
+from activetouch.search.gp_posterior import (
+    POLISHED_STARTS,
+    ClosedFormPosterior,
+    PosteriorEvaluator,
+    polish_mean,
+)
 from activetouch.search.optimiser import check_int
 
 
@@ -90,9 +96,20 @@ class AcquisitionOptimiser(ABC):
         return {"optimiser": type(self).__name__}
 
 
-def _best_training_point(posterior: PosteriorEvaluator) -> tuple[np.ndarray, np.ndarray, float]:
-    """The training inputs' order by posterior mean (best first), the best one and its mean."""
-    train_mean = posterior.mean_values(posterior.train_x)
+def _best_training_point(
+    posterior: PosteriorEvaluator, identity: bool = False
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """The training inputs' order by posterior mean (best first), the best one and its mean.
+
+    With ``identity``, a closed-form posterior's means at the data come from
+    :meth:`~activetouch.search.gp_posterior.ClosedFormPosterior.train_mean` (O(n), equal
+    to rounding) instead of the kernel between the data (O(n^2)).
+    """
+    train_mean = (
+        posterior.train_mean()
+        if identity and isinstance(posterior, ClosedFormPosterior)
+        else posterior.mean_values(posterior.train_x)
+    )
     best = int(np.argmax(train_mean))
     order = np.argsort(train_mean)[::-1]
     return order, posterior.train_x[best].copy(), float(train_mean[best])
@@ -115,19 +132,33 @@ class Direct(AcquisitionOptimiser):
         Data points polished in the search for the posterior-mean maximum (>= 1).
     polish : bool
         Polish DIRECT's best point by L-BFGS-B (finite differences) on the acquisition.
+    batched : bool
+        Run :func:`~activetouch.search.batched_direct.batched_direct`, which
+        evaluates each DIRECT iteration's points in one call (one matrix
+        product of the closed-form posterior), instead of SciPy's DIRECT, one
+        call per point, and ranks the data by their posterior means from
+        ``K alpha = y - noise alpha`` (O(n)) instead of the kernel between
+        them (O(n^2)). The same method, other candidates: off by default.
 
     Examples
     --------
     >>> Direct(maxfun=300).options
     {'optimiser': 'Direct', 'maxfun': 300, 'mean_starts': 5, 'polish': True}
+    >>> Direct(batched=True).options["batched"]
+    True
     """
 
     def __init__(
-        self, maxfun: int | None = None, mean_starts: int = POLISHED_STARTS, polish: bool = True
+        self,
+        maxfun: int | None = None,
+        mean_starts: int = POLISHED_STARTS,
+        polish: bool = True,
+        batched: bool = False,
     ) -> None:
         self.maxfun = None if maxfun is None else check_int(maxfun, "maxfun", 10)
         self.mean_starts = check_int(mean_starts, "mean_starts", 1)
         self.polish = bool(polish)
+        self.batched = bool(batched)
 
     def budget(self, dim: int) -> int:
         """DIRECT's evaluations for ``dim`` parameters."""
@@ -140,8 +171,14 @@ class Direct(AcquisitionOptimiser):
             return -float(f(v[None, :])[0])
 
         box = [(0.0, 1.0)] * proposal.dim
-        res = direct(neg, box, maxfun=self.budget(proposal.dim), locally_biased=False, len_tol=1e-8)
-        best_u, best_v = np.clip(res.x, 0.0, 1.0), neg(np.clip(res.x, 0.0, 1.0))
+        if self.batched:
+            x, value, _ = batched_direct(lambda u: -f(u), proposal.dim, self.budget(proposal.dim))
+            best_u, best_v = x, value
+        else:
+            res = direct(
+                neg, box, maxfun=self.budget(proposal.dim), locally_biased=False, len_tol=1e-8
+            )
+            best_u, best_v = np.clip(res.x, 0.0, 1.0), neg(np.clip(res.x, 0.0, 1.0))
         if not self.polish:
             return best_u
         polished = minimize(neg, best_u, method="L-BFGS-B", bounds=box)
@@ -155,7 +192,7 @@ class Direct(AcquisitionOptimiser):
         mean_acqf: Callable[[], AcquisitionFunction],
         seeded: Callable[[], contextlib.AbstractContextManager[None]] = contextlib.nullcontext,
     ) -> tuple[np.ndarray, float]:
-        order, u, value = _best_training_point(posterior)
+        order, u, value = _best_training_point(posterior, identity=self.batched)
         for start in posterior.train_x[order[: self.mean_starts]]:
             x, v = polish_mean(posterior, start)
             if v > value:
@@ -164,12 +201,16 @@ class Direct(AcquisitionOptimiser):
 
     @property
     def options(self) -> dict[str, Any]:
-        return {
+        options: dict[str, Any] = {
             "optimiser": "Direct",
             "maxfun": self.maxfun,
             "mean_starts": self.mean_starts,
             "polish": self.polish,
         }
+        # recorded only when on, so the configurations of earlier trial logs stay as they were
+        if self.batched:
+            options["batched"] = True
+        return options
 
 
 class OptimizeAcqf(AcquisitionOptimiser):
