@@ -110,7 +110,15 @@ VARIANTS = {
         "acquisition": BoTorchAcquisition(noisy_expected_improvement, name="qLogNEI"),
         "optimiser": OptimizeAcqf(),
     },
-    "curve-bo (threshold curves, docs/results.md 4.1.7)": {"curves": True},
+    "curve-bo (threshold curves, docs/results.md 4.1.7)": {"curves": {}},
+    "curve-bo as first built (fitted noise, UCB design, no pooling; 4.1.7)": {
+        "curves": {
+            "noise": "fitted",
+            "design": "ucb",
+            "pool_first_tap": False,
+            "caution_over": "policies",
+        }
+    },
 }
 
 
@@ -126,9 +134,9 @@ def one_run(variant: str, seed: int) -> tuple[float, np.ndarray, float, float, i
     torch.set_num_threads(1)
     task = TaskSpec("curvature", {"c": 0.1}).task
     bounds = Bounds(*task.param_bounds)
-    curves_bo = bool(VARIANTS[variant].get("curves"))
+    curves_bo = "curves" in VARIANTS[variant]
     if curves_bo:
-        bo = ThresholdCurveBO(bounds, rng=seed, cost=task.c)
+        bo = ThresholdCurveBO(bounds, rng=seed, cost=task.c, **VARIANTS[variant]["curves"])
     else:
         bo = BayesOpt(bounds, n_init=36, rng=seed, **{"acquisition": "ucb", **VARIANTS[variant]})
     rng = np.random.default_rng(1000 + seed)
@@ -152,8 +160,8 @@ def one_run(variant: str, seed: int) -> tuple[float, np.ndarray, float, float, i
             other = TaskSpec("curvature", {"c": c}).task
             theta = bo.recommend(c=c)[None, :]
             by_c[c] = float(grid_returns(other, theta, 5000, np.random.default_rng(7))[0].mean())
-        # the GP over the focal point: its one lengthscale, for both columns
-        lengthscales = np.repeat(bo.fit().covar_module.lengthscale.flatten()[0].item(), 2)
+        # the GPs over the focal point: the lengthscales of the taps' and the errors' outputs
+        lengthscales = bo.lengthscales()
     else:
         # the input lengthscales: the last two before the noise (the nn kernel's bias first)
         lengthscales = np.array(bo.hyperparameters[-3:-1])

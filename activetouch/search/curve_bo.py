@@ -38,8 +38,16 @@ from activetouch.search.optimiser import (
 )
 from activetouch.threads import limited_threads
 
+#: How the GPs' observation noise is set (see :class:`ThresholdCurveBO`).
+NOISE_MODELS = ("known", "fitted")
+#: How trials after the initial design choose their parameters (see :class:`ThresholdCurveBO`).
+DESIGNS = ("leader-challenger", "ucb")
+#: What the recommendation's caution compares (see :class:`ThresholdCurveBO`).
+CAUTION_OVER = ("points", "policies")
+
 if TYPE_CHECKING:
     from botorch.models import SingleTaskGP
+    from botorch.models.model import Model
 
     from activetouch.tasks.threshold_curves import ThresholdCurves
 
@@ -82,6 +90,28 @@ class ThresholdCurveBO(Optimiser):
         falls steeply where a threshold passes the MAP probability most
         episodes reach after a given tap, and the data place that step
         only to within a few hundredths.
+    noise : {"fitted", "known"}
+        ``"fitted"``: one GP fit to the return at the best threshold gives
+        every output its lengthscale and noise (in standardised units).
+        ``"known"``: the taps' outputs get theirs from a fit to the taps at
+        that threshold, and the errors' outputs a noise fixed at each one's
+        Bernoulli variance at the pooled error rate, with a fitted signal
+        variance and lengthscale (docs/results.md 4.1.8 compares them).
+    design : {"ucb", "leader-challenger"}
+        After the initial design, every trial maximises the upper confidence
+        bound (``"ucb"``), or every other trial goes to the current
+        recommendation's parameters instead (``"leader-challenger"``, as in
+        best-arm identification), so that the recommended point has its own
+        episodes.
+    pool_first_tap : bool
+        Replace each episode's outcome where it decides at its first tap by
+        the mean over all episodes: the first tap comes before any move, so
+        its outcome does not depend on the parameters searched (unbiased,
+        and less noisy at low thresholds).
+    caution_over : {"policies", "points"}
+        ``"policies"``: the caution's lower bound is maximised over every
+        (point, threshold) pair; ``"points"``: each point's threshold is
+        its mean's maximiser, and only points are compared by the bound.
 
     Examples
     --------
@@ -108,6 +138,10 @@ class ThresholdCurveBO(Optimiser):
         candidates: int = 201,
         caution: float = 1.0,
         margin: float = 0.02,
+        noise: str = "fitted",
+        design: str = "leader-challenger",
+        pool_first_tap: bool = True,
+        caution_over: str = "policies",
     ) -> None:
         super().__init__(bounds, rng)
         self.threshold_index = check_int(threshold_index, "threshold_index", 0)
@@ -133,6 +167,16 @@ class ThresholdCurveBO(Optimiser):
         self.margin = float(margin)
         if not (np.isfinite(self.margin) and self.margin >= 0):
             raise ValueError(f"margin must be a number >= 0 (probability), got {margin}")
+        if noise not in NOISE_MODELS:
+            raise ValueError(f"noise must be one of {NOISE_MODELS}, got {noise!r}")
+        self.noise = noise
+        if design not in DESIGNS:
+            raise ValueError(f"design must be one of {DESIGNS}, got {design!r}")
+        self.design = design
+        self.pool_first_tap = bool(pool_first_tap)
+        if caution_over not in CAUTION_OVER:
+            raise ValueError(f"caution_over must be one of {CAUTION_OVER}, got {caution_over!r}")
+        self.caution_over = caution_over
         self.options = {
             "threshold_index": self.threshold_index,
             "cost": self.cost,
@@ -143,6 +187,10 @@ class ThresholdCurveBO(Optimiser):
             "candidates": self.n_candidates,
             "caution": self.caution,
             "margin": self.margin,
+            "noise": self.noise,
+            "design": self.design,
+            "pool_first_tap": self.pool_first_tap,
+            "caution_over": self.caution_over,
         }
         grid = np.arange(low, self.cap + 1e-9, self.resolution)
         self.thresholds = np.unique(np.round(np.minimum(grid, self.cap), 9))
@@ -152,7 +200,7 @@ class ThresholdCurveBO(Optimiser):
         self._curves: ThresholdCurves | None = None
         self._staged: ThresholdCurves | None = None
         # the last fit, keyed by (episodes, c): ask and recommend of one trial share it
-        self._model: tuple[tuple[int, float], SingleTaskGP] | None = None
+        self._model: tuple[tuple[int, float], Model] | None = None
         self._design = self._initial_design()
         self._candidates = self._candidate_set()
 
@@ -228,7 +276,10 @@ class ThresholdCurveBO(Optimiser):
         n = self.n_observations
         if n < self.n_init:
             return self._theta(self._design[n], self.cap)[None, :]
-        mean, sd = self.posterior(self.cost, self.fit())
+        model = self.fit()
+        if self.design == "leader-challenger" and (n - self.n_init) % 2 == 0:
+            return self._theta(self._candidates[self._leader(model)[0]], self.cap)[None, :]
+        mean, sd = self.posterior(self.cost, model)
         ucb = (mean + self.beta * sd).max(axis=1)
         return self._theta(self._candidates[int(np.argmax(ucb))], self.cap)[None, :]
 
@@ -237,7 +288,7 @@ class ThresholdCurveBO(Optimiser):
         lo, hi = self.bounds.low[self.others], self.bounds.high[self.others]
         return (self.X[:, self.others] - lo) / (hi - lo)
 
-    def fit(self, c: float | None = None) -> SingleTaskGP:
+    def fit(self, c: float | None = None) -> Model:
         """The GP of expected taps and error at every threshold (2 m outputs) on the data.
 
         The outputs share one lengthscale and one noise level (in each
@@ -248,10 +299,7 @@ class ThresholdCurveBO(Optimiser):
         """
         import torch
         from botorch.exceptions import InputDataWarning
-        from botorch.fit import fit_gpytorch_mll
-        from botorch.models import SingleTaskGP
-        from botorch.models.transforms import Standardize
-        from gpytorch.mlls import ExactMarginalLogLikelihood
+        from botorch.models import ModelListGP
 
         c = self.cost if c is None else c
         key = (self.n_observations, float(c))
@@ -262,31 +310,43 @@ class ThresholdCurveBO(Optimiser):
             raise ValueError("the curve model needs at least two episodes")
         taps, correct, _ = curves.outcomes(self.thresholds)
         error = 1.0 - correct
+        if self.pool_first_tap:
+            taps, error = _pooled_first_tap(curves, self.thresholds, taps, error)
         returns = -(c * taps + error)
         best = int(np.argmax(returns.mean(axis=0)))
         x = torch.as_tensor(self._unit_others(), dtype=torch.float64)
-        y = torch.as_tensor(np.hstack([taps, error]), dtype=torch.float64)
         with warnings.catch_warnings(), limited_threads(1), torch.random.fork_rng():
             # outputs constant over the episodes (every episode one tap at a low threshold)
             warnings.simplefilter("ignore", InputDataWarning)
             torch.manual_seed(self.n_observations)
-            single = SingleTaskGP(
-                x,
-                torch.as_tensor(returns[:, [best]], dtype=torch.float64),
-                outcome_transform=Standardize(m=1),
-            )
-            fit_gpytorch_mll(ExactMarginalLogLikelihood(single.likelihood, single))
-            model = SingleTaskGP(x, y, outcome_transform=Standardize(m=y.shape[1]))
-        with torch.no_grad():
-            model.covar_module.raw_lengthscale[:] = single.covar_module.raw_lengthscale
-            model.likelihood.noise_covar.raw_noise[:] = single.likelihood.noise_covar.raw_noise
-            model.mean_module.raw_constant.zero_()
+            if self.noise == "known":
+                model: Model = ModelListGP(
+                    _shared_model(x, taps, taps[:, best], known_noise=False),
+                    _shared_model(x, error, error[:, best], known_noise=True),
+                )
+            else:
+                model = _shared_model(x, np.hstack([taps, error]), returns[:, best], False)
         model.eval()
         self._model = (key, model)
         return model
 
+    def lengthscales(self, c: float | None = None) -> np.ndarray:
+        """The fitted lengthscale (unit box) of the taps' GPs and of the errors', shape (2,).
+
+        Equal when one fit serves both (``noise="fitted"``).
+        """
+        from botorch.models import ModelListGP
+
+        model = self.fit(c)
+        parts = model.models if isinstance(model, ModelListGP) else [model, model]
+        out = []
+        for part in parts:
+            covar = getattr(part.covar_module, "base_kernel", part.covar_module)
+            out.append(float(covar.lengthscale.reshape(-1)[0]))
+        return np.array(out)
+
     def posterior(
-        self, c: float, model: SingleTaskGP | None = None
+        self, c: float, model: Model | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Mean and sd of the return ``-(c T + e)`` at every candidate and threshold, (g, m)."""
 
@@ -297,7 +357,7 @@ class ThresholdCurveBO(Optimiser):
         r_sd = np.sqrt(c**2 * var[:, :m] + var[:, m:])
         return r_mean, r_sd
 
-    def _marginals(self, model: SingleTaskGP) -> tuple[np.ndarray, np.ndarray]:
+    def _marginals(self, model: Model) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean and variance of every output at every candidate, (g, 2 m) each.
 
         The outputs share one RBF lengthscale, one noise level and a zero
@@ -308,21 +368,31 @@ class ThresholdCurveBO(Optimiser):
         suite holds the two equal.
         """
         import torch
+        from botorch.models import ModelListGP
 
+        if isinstance(model, ModelListGP):
+            parts = [self._marginals(sub) for sub in model.models]
+            return np.hstack([p[0] for p in parts]), np.hstack([p[1] for p in parts])
         with torch.no_grad(), limited_threads(1):
             x = model.train_inputs[0][0]
             points = torch.as_tensor(self._candidates, dtype=torch.float64)
-            lengthscale = model.covar_module.lengthscale.reshape(-1)[0]
+            covar = model.covar_module
+            outputscale = 1.0
+            if hasattr(covar, "base_kernel"):
+                outputscale = covar.outputscale.reshape(-1)[0]
+                covar = covar.base_kernel
+            lengthscale = covar.lengthscale.reshape(-1)[0]
             noise = model.likelihood.noise.reshape(-1)[0]
 
             def rbf(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-                return torch.exp(-0.5 * torch.cdist(a / lengthscale, b / lengthscale).pow(2))
+                d = torch.cdist(a / lengthscale, b / lengthscale)
+                return outputscale * torch.exp(-0.5 * d.pow(2))
 
             chol = torch.linalg.cholesky(rbf(x, x) + noise * torch.eye(x.shape[0], dtype=x.dtype))
             cross = rbf(points, x)
             mean = cross @ torch.cholesky_solve(model.train_targets.T, chol)
             root = torch.linalg.solve_triangular(chol, cross.T, upper=False)
-            var = (1.0 - root.pow(2).sum(0)).clamp_min(0.0)
+            var = (outputscale - root.pow(2).sum(0)).clamp_min(0.0)
             transform = model.outcome_transform
             means, stdvs = transform.means.reshape(1, -1), transform.stdvs.reshape(1, -1)
             return (
@@ -335,16 +405,28 @@ class ThresholdCurveBO(Optimiser):
         c = self.cost if c is None else check_positive(c, "c")
         if self.n_observations < 2:
             return self._theta(np.full(self.others.size, 0.5), self.cap)
-        mean, sd = self.posterior(c, self.fit(c))
+        g, j = self._leader(self.fit(c), c)
+        return self._theta(self._candidates[g], float(self.thresholds[j]))
+
+    def _leader(self, model: Model, c: float | None = None) -> tuple[int, int]:
+        """The candidate and threshold indices :meth:`recommend` picks with ``model``."""
+        mean, sd = self.posterior(self.cost if c is None else c, model)
         width = round(self.margin / self.resolution)
         if width:
             # the mean over the window of thresholds, the window cut at the grid's ends
             kernel = np.ones(2 * width + 1)
             counts = np.convolve(np.ones(mean.shape[1]), kernel, mode="same")
             mean = np.apply_along_axis(np.convolve, 1, mean, kernel, mode="same") / counts
+        if self.caution_over == "points":
+            # thresholds at one point share its episodes: compare them by their means, and
+            # points by the lower bound at each one's best threshold
+            best = np.argmax(mean, axis=1)
+            rows = np.arange(mean.shape[0])
+            g = int(np.argmax(mean[rows, best] - self.caution * sd[rows, best]))
+            return g, int(best[g])
         score = mean - self.caution * sd
         g, j = np.unravel_index(int(np.argmax(score)), score.shape)
-        return self._theta(self._candidates[g], float(self.thresholds[j]))
+        return int(g), int(j)
 
     def tradeoff(self, c: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Posterior mean taps and error rate of every (candidate, threshold) policy.
@@ -386,3 +468,90 @@ class ThresholdCurveBO(Optimiser):
         keep = np.r_[True, best[1:] < best[:-1]]
         front = order[keep]
         return thetas[front], taps[front], error[front]
+
+
+def _unit_noise(y: Any) -> Any:
+    """Observation noise equal to each output's variance over the episodes (1 if constant)."""
+    var = y.var(dim=0, keepdim=True)
+    return var.masked_fill(var < 1e-16, 1.0).expand_as(y).clone()
+
+
+def _shared_model(x: Any, y: np.ndarray, target: np.ndarray, known_noise: bool) -> SingleTaskGP:
+    """A GP of every column of ``y`` (n, k) with the hyperparameters fitted to ``target`` (n,).
+
+    The columns share one lengthscale, one prior signal variance and one
+    noise level in their standardised units, and a zero mean there, so one
+    Cholesky factor serves them all. With ``known_noise`` each column's
+    noise is its variance over the episodes (for a rate of errors, the
+    Bernoulli variance at the pooled rate; 1 in standardised units) and the
+    signal variance is fitted; otherwise the signal variance is 1 and the
+    noise is fitted.
+    """
+    import torch
+    from botorch.fit import fit_gpytorch_mll
+    from botorch.models import SingleTaskGP
+    from botorch.models.transforms import Standardize
+    from botorch.models.utils.gpytorch_modules import get_covar_module_with_dim_scaled_prior
+    from gpytorch.kernels import ScaleKernel
+    from gpytorch.mlls import ExactMarginalLogLikelihood
+
+    def kernel(batch: torch.Size) -> ScaleKernel:
+        base = get_covar_module_with_dim_scaled_prior(ard_num_dims=1, batch_shape=batch)
+        return ScaleKernel(base, batch_shape=batch)
+
+    yt = torch.as_tensor(y, dtype=torch.float64)
+    r = torch.as_tensor(target[:, None], dtype=torch.float64)
+    k = yt.shape[1]
+    if known_noise:
+        single = SingleTaskGP(
+            x, r, _unit_noise(r), covar_module=kernel(torch.Size()),
+            outcome_transform=Standardize(m=1),
+        )  # fmt: skip
+    else:
+        single = SingleTaskGP(x, r, outcome_transform=Standardize(m=1))
+    fit_gpytorch_mll(ExactMarginalLogLikelihood(single.likelihood, single))
+    if known_noise:
+        model = SingleTaskGP(
+            x, yt, _unit_noise(yt), covar_module=kernel(torch.Size([k])),
+            outcome_transform=Standardize(m=k),
+        )  # fmt: skip
+    else:
+        model = SingleTaskGP(x, yt, outcome_transform=Standardize(m=k))
+    with torch.no_grad():
+        if known_noise:
+            model.covar_module.raw_outputscale[:] = single.covar_module.raw_outputscale
+            model.covar_module.base_kernel.raw_lengthscale[:] = (
+                single.covar_module.base_kernel.raw_lengthscale
+            )
+            # a constant column is known exactly: no posterior spread
+            transform = model.outcome_transform
+            constant = (yt.std(dim=0) < 1e-8).reshape(transform.stdvs.shape)
+            transform.stdvs[constant] = 0.0
+            transform._stdvs_sq[constant] = 0.0
+        else:
+            model.covar_module.raw_lengthscale[:] = single.covar_module.raw_lengthscale
+            model.likelihood.noise_covar.raw_noise[:] = single.likelihood.noise_covar.raw_noise
+        model.mean_module.raw_constant.zero_()
+    model.eval()
+    return model
+
+
+def _pooled_first_tap(
+    curves: ThresholdCurves, thresholds: np.ndarray, taps: np.ndarray, error: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Outcomes whose first-tap decisions are replaced by their mean over all episodes, (n, m).
+
+    The first tap comes before any move, so whether an episode decides there
+    and whether that decision is right do not depend on the parameters being
+    searched: ``E[T] = P(decide at tap 1) + E[T; later]`` with the first
+    term estimated from every episode, not only the nearby ones (the same
+    for the error). Each estimate stays unbiased; the first tap's
+    Bernoulli noise, which dominates the low thresholds, averages out.
+    """
+    first = curves.probability[:, :1] >= thresholds[None, :]  # (n, m): decided at tap 1
+    later = ~first
+    wrong_first = ~curves.correct[:, :1] & first
+    return (
+        first.mean(axis=0) + later * taps,
+        wrong_first.mean(axis=0) + later * error,
+    )

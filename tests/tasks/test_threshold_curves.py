@@ -120,16 +120,47 @@ def test_curve_bo_recommends_for_every_c_from_one_small_run(curvature):
     np.testing.assert_array_equal(clone.recommend(c=0.001), recs[0.001])
 
 
-def test_curve_bo_marginals_are_botorchs_posterior(curvature):
+@pytest.mark.parametrize("noise", ["known", "fitted"])
+def test_curve_bo_marginals_are_botorchs_posterior(curvature, noise):
     """The shared-kernel closed form gives BoTorch's posterior at every candidate and output."""
     import torch
 
     opt = make_optimiser("curve-bo", Bounds(*curvature.param_bounds), rng=0, n_init=6,
-                         candidates=41)  # fmt: skip
+                         candidates=41, noise=noise)  # fmt: skip
     optimise(curvature, opt, trials=12, seed=3)
     model = opt.fit()
     mean, var = opt._marginals(model)
     with torch.no_grad():
         post = model.posterior(torch.as_tensor(opt._candidates[:, None, :], dtype=torch.float64))
-    np.testing.assert_allclose(mean, post.mean[:, 0].numpy(), rtol=0, atol=1e-10)
-    np.testing.assert_allclose(var, post.variance[:, 0].numpy(), rtol=0, atol=1e-10)
+    np.testing.assert_allclose(mean, post.mean.reshape(mean.shape).numpy(), rtol=0, atol=1e-10)
+    np.testing.assert_allclose(var, post.variance.reshape(var.shape).numpy(), rtol=0, atol=1e-9)
+
+
+def test_pooling_the_first_tap_keeps_every_mean_and_removes_its_noise():
+    """Decisions at tap 1 get the all-episode mean; the mean over the episodes is unchanged."""
+    from activetouch.search.curve_bo import _pooled_first_tap
+
+    p = np.array([[0.3, 0.5, np.nan], [0.1, 0.4, 0.7], [0.35, np.nan, np.nan]])
+    ok = np.array([[False, True, False], [True, False, True], [True, False, False]])
+    curves = ThresholdCurves.from_trajectories(p, ok, taps=[2, 3, 1], max_steps=3)
+    thresholds = np.array([0.05, 0.32, 0.45])
+    taps, correct, _ = curves.outcomes(thresholds)
+    pooled_taps, pooled_error = _pooled_first_tap(curves, thresholds, taps, 1.0 - correct)
+    np.testing.assert_allclose(pooled_taps.mean(axis=0), taps.mean(axis=0))
+    np.testing.assert_allclose(pooled_error.mean(axis=0), (1.0 - correct).mean(axis=0))
+    # at 0.05 all three decide at tap 1, one of them wrongly: each gets 1 tap and an error of 1/3
+    np.testing.assert_allclose(pooled_taps[:, 0], 1.0)
+    np.testing.assert_allclose(pooled_error[:, 0], 1 / 3)
+    # at 0.32 only the third decides at tap 1 (rightly): each gets 1/3 tap and no error for it,
+    # plus its own outcome if it decides later (both at tap 2, the second wrongly)
+    np.testing.assert_allclose(pooled_taps[:, 1], [1 / 3 + 2, 1 / 3 + 2, 1 / 3])
+    np.testing.assert_allclose(pooled_error[:, 1], [0.0, 1.0, 0.0])
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [("noise", "poisson"), ("design", "thompson"), ("caution_over", "thresholds")],
+)
+def test_curve_bo_refuses_an_unknown_choice(option, value):
+    with pytest.raises(ValueError, match=option):
+        make_optimiser("curve-bo", Bounds([0.01, -40.0], [0.999, 0.0]), **{option: value})
