@@ -20,10 +20,13 @@ dissertation's other covariance, the non-stationary neural-network kernel,
 whose sigmoids suit a plateau next to a step), and one about the
 acquisition (BoTorch's noisy expected improvement, one of the criteria for
 noisy objectives of Picheny et al. 2013). Every variant reports the taps its
-100 episodes used; the last one is not BO-UCB but the optimiser of threshold
-curves (``curve-bo``, :class:`~activetouch.search.curve_bo.ThresholdCurveBO`),
-which also reports the returns of its recommendations for c = 1, 0.01, 0.001
-from the same runs.
+100 episodes used; the last four are not BO-UCB but the optimiser of threshold
+curves (``curve-bo``, :class:`~activetouch.search.curve_bo.ThresholdCurveBO`)
+in its default configuration, with one of its options changed, and as first
+built (docs/results.md 4.1.7, 4.1.8); they also report the returns of their
+recommendations for c = 1, 0.01, 0.001 from the same runs. For curve-bo the
+lengthscales column holds the taps' and the errors' GPs' (equal unless
+``noise="known"``).
 """
 
 from __future__ import annotations
@@ -110,7 +113,9 @@ VARIANTS = {
         "acquisition": BoTorchAcquisition(noisy_expected_improvement, name="qLogNEI"),
         "optimiser": OptimizeAcqf(),
     },
-    "curve-bo (threshold curves, docs/results.md 4.1.7)": {"curves": {}},
+    "curve-bo (threshold curves, docs/results.md 4.1.8)": {"curves": {}},
+    "curve-bo without pooling the first tap": {"curves": {"pool_first_tap": False}},
+    "curve-bo with known Bernoulli noise for the errors": {"curves": {"noise": "known"}},
     "curve-bo as first built (fitted noise, UCB design, no pooling; 4.1.7)": {
         "curves": {
             "noise": "fitted",

@@ -6,13 +6,16 @@ counterfactual (its moves do not depend on it, see
 threshold, the cap, and so yields its outcome at every threshold below
 it. The search is Bayesian optimisation over the *other* parameters (for
 ActiveFocal, the focal point): a BoTorch ``SingleTaskGP`` with one output per
-threshold of a grid (a batch of independent GPs, each with its own noise
-and lengthscale, fitted together by ``fit_gpytorch_mll``) models the
+threshold of a grid (sharing their hyperparameters, see
+:meth:`ThresholdCurveBO.fit`) models the
 expected taps and the error rate at each threshold as functions of those
-parameters. A trial asks for the parameters maximising the upper
-confidence bound of the best threshold's return ``-(c T + e)``; the
-recommendation for any ``c`` is the posterior mean's maximum over the
-parameters and the threshold grid, from the same fit.
+parameters. Every other trial asks for the parameters maximising the
+upper confidence bound of the best threshold's return ``-(c T + e)`` (the
+challenger), the rest for the current recommendation's (the leader); the
+recommendation for any ``c`` is the maximum over the parameters and the
+threshold grid of a cautious posterior mean, from the same fit. An
+episode's outcome where it decides at its first tap, which comes before
+any move, is replaced by the mean over all episodes.
 
 The optimiser needs each episode's curve, not only its return: a search
 loop hands them over with :meth:`ThresholdCurveBO.observe` before
@@ -107,7 +110,9 @@ class ThresholdCurveBO(Optimiser):
         Replace each episode's outcome where it decides at its first tap by
         the mean over all episodes: the first tap comes before any move, so
         its outcome does not depend on the parameters searched (unbiased,
-        and less noisy at low thresholds).
+        and less noisy at low thresholds). True of ActiveFocal, whose first
+        tap is at the episode's random start; turn it off for a family
+        whose other parameters place the first tap.
     caution_over : {"policies", "points"}
         ``"policies"``: the caution's lower bound is maximised over every
         (point, threshold) pair; ``"points"``: each point's threshold is
@@ -139,8 +144,8 @@ class ThresholdCurveBO(Optimiser):
         caution: float = 1.0,
         margin: float = 0.02,
         noise: str = "fitted",
-        design: str = "leader-challenger",
-        pool_first_tap: bool = True,
+        design: str = "ucb",
+        pool_first_tap: bool = False,
         caution_over: str = "policies",
     ) -> None:
         super().__init__(bounds, rng)
@@ -345,9 +350,7 @@ class ThresholdCurveBO(Optimiser):
             out.append(float(covar.lengthscale.reshape(-1)[0]))
         return np.array(out)
 
-    def posterior(
-        self, c: float, model: Model | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def posterior(self, c: float, model: Model | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Mean and sd of the return ``-(c T + e)`` at every candidate and threshold, (g, m)."""
 
         model = self.fit() if model is None else model
@@ -422,8 +425,8 @@ class ThresholdCurveBO(Optimiser):
             # points by the lower bound at each one's best threshold
             best = np.argmax(mean, axis=1)
             rows = np.arange(mean.shape[0])
-            g = int(np.argmax(mean[rows, best] - self.caution * sd[rows, best]))
-            return g, int(best[g])
+            point = int(np.argmax(mean[rows, best] - self.caution * sd[rows, best]))
+            return point, int(best[point])
         score = mean - self.caution * sd
         g, j = np.unravel_index(int(np.argmax(score)), score.shape)
         return int(g), int(j)

@@ -164,3 +164,14 @@ def test_pooling_the_first_tap_keeps_every_mean_and_removes_its_noise():
 def test_curve_bo_refuses_an_unknown_choice(option, value):
     with pytest.raises(ValueError, match=option):
         make_optimiser("curve-bo", Bounds([0.01, -40.0], [0.999, 0.0]), **{option: value})
+
+
+def test_leader_challenger_sends_every_other_trial_to_the_recommendation(curvature):
+    bounds = Bounds(*curvature.param_bounds)
+    opt = make_optimiser(
+        "curve-bo", bounds, rng=0, n_init=4, candidates=21, design="leader-challenger"
+    )
+    optimise(curvature, opt, trials=4, seed=1)  # the initial design
+    leader = opt.ask()
+    # the recommendation's focal point, its episode run to the cap
+    assert leader[0, 0] == 0.6 and leader[0, 1] == opt.recommend()[1]
