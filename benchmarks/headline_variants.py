@@ -20,10 +20,10 @@ dissertation's other covariance, the non-stationary neural-network kernel,
 whose sigmoids suit a plateau next to a step), and one about the
 acquisition (BoTorch's noisy expected improvement, one of the criteria for
 noisy objectives of Picheny et al. 2013). Every variant reports the taps its
-100 episodes used; the last four are not BO-UCB but the optimiser of threshold
+100 episodes used; the last three are not BO-UCB but the optimiser of threshold
 curves (``curve-bo``, :class:`~activetouch.search.curve_bo.ThresholdCurveBO`)
-in its default configuration, with one of its options changed, and as first
-built (docs/results.md 4.1.7, 4.1.8); they also report the returns of their
+in its default configuration and in two others measured in docs/results.md
+4.1.8; they also report the returns of their
 recommendations for c = 1, 0.01, 0.001 from the same runs. For curve-bo the
 lengthscales column holds the taps' and the errors' GPs' (equal unless
 ``noise="known"``).
@@ -113,16 +113,12 @@ VARIANTS = {
         "acquisition": BoTorchAcquisition(noisy_expected_improvement, name="qLogNEI"),
         "optimiser": OptimizeAcqf(),
     },
-    "curve-bo (threshold curves, docs/results.md 4.1.8)": {"curves": {}},
-    "curve-bo without pooling the first tap": {"curves": {"pool_first_tap": False}},
-    "curve-bo with known Bernoulli noise for the errors": {"curves": {"noise": "known"}},
-    "curve-bo as first built (fitted noise, UCB design, no pooling; 4.1.7)": {
-        "curves": {
-            "noise": "fitted",
-            "design": "ucb",
-            "pool_first_tap": False,
-            "caution_over": "policies",
-        }
+    "curve-bo (threshold curves, docs/results.md 4.1.7)": {"curves": {}},
+    "curve-bo, leader-challenger design, pooled first tap (4.1.8)": {
+        "curves": {"design": "leader-challenger", "pool_first_tap": True}
+    },
+    "curve-bo, known noise, leader-challenger design (4.1.8)": {
+        "curves": {"noise": "known", "design": "leader-challenger"}
     },
 }
 

@@ -347,7 +347,7 @@ class ThresholdCurveBO(Optimiser):
         out = []
         for part in parts:
             covar = getattr(part.covar_module, "base_kernel", part.covar_module)
-            out.append(float(covar.lengthscale.reshape(-1)[0]))
+            out.append(float(covar.lengthscale.detach().reshape(-1)[0]))
         return np.array(out)
 
     def posterior(self, c: float, model: Model | None = None) -> tuple[np.ndarray, np.ndarray]:

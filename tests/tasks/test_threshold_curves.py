@@ -134,6 +134,10 @@ def test_curve_bo_marginals_are_botorchs_posterior(curvature, noise):
         post = model.posterior(torch.as_tensor(opt._candidates[:, None, :], dtype=torch.float64))
     np.testing.assert_allclose(mean, post.mean.reshape(mean.shape).numpy(), rtol=0, atol=1e-10)
     np.testing.assert_allclose(var, post.variance.reshape(var.shape).numpy(), rtol=0, atol=1e-9)
+    # the taps' and the errors' lengthscales: one fit serves both unless the noise is known
+    lengthscales = opt.lengthscales()
+    assert lengthscales.shape == (2,) and np.all(lengthscales > 0)
+    assert (lengthscales[0] == lengthscales[1]) == (noise == "fitted")
 
 
 def test_pooling_the_first_tap_keeps_every_mean_and_removes_its_noise():
