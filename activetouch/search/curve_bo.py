@@ -296,11 +296,14 @@ class ThresholdCurveBO(Optimiser):
     def fit(self, c: float | None = None) -> Model:
         """The GP of expected taps and error at every threshold (2 m outputs) on the data.
 
-        The outputs share one lengthscale and one noise level (in each
-        output's standardised units), fitted by marginal likelihood to the
-        return ``-(c T + e)`` at the threshold with the best mean: a single
-        small fit per trial, and the 2 m posteriors then cost one batched
-        Cholesky factorisation.
+        With ``noise="fitted"`` the outputs share one lengthscale and one
+        noise level (in each output's standardised units), fitted by
+        marginal likelihood to the return ``-(c T + e)`` at the threshold
+        with the best mean: a single small fit per trial, and the 2 m
+        posteriors then cost one batched Cholesky factorisation. With
+        ``noise="known"`` it is a ``ModelListGP`` of two such models, the
+        taps' (fitted to the taps at that threshold) and the errors' (noise
+        fixed, see :class:`ThresholdCurveBO`).
         """
         import torch
         from botorch.exceptions import InputDataWarning
