@@ -20,10 +20,13 @@ dissertation's other covariance, the non-stationary neural-network kernel,
 whose sigmoids suit a plateau next to a step), and one about the
 acquisition (BoTorch's noisy expected improvement, one of the criteria for
 noisy objectives of Picheny et al. 2013). Every variant reports the taps its
-100 episodes used; the last one is not BO-UCB but the optimiser of threshold
-curves (``curve-bo``, :class:`~activetouch.search.curve_bo.ThresholdCurveBO`),
-which also reports the returns of its recommendations for c = 1, 0.01, 0.001
-from the same runs.
+100 episodes used; the last three are not BO-UCB but the optimiser of threshold
+curves (``curve-bo``, :class:`~activetouch.search.curve_bo.ThresholdCurveBO`)
+in its default configuration and in two others measured in docs/results.md
+4.1.8; they also report the returns of their
+recommendations for c = 1, 0.01, 0.001 from the same runs. For curve-bo the
+lengthscales column holds the taps' and the errors' GPs' (equal unless
+``noise="known"``).
 """
 
 from __future__ import annotations
@@ -110,7 +113,13 @@ VARIANTS = {
         "acquisition": BoTorchAcquisition(noisy_expected_improvement, name="qLogNEI"),
         "optimiser": OptimizeAcqf(),
     },
-    "curve-bo (threshold curves, docs/results.md 4.1.7)": {"curves": True},
+    "curve-bo (threshold curves, docs/results.md 4.1.7)": {"curves": {}},
+    "curve-bo, leader-challenger design, pooled first tap (4.1.8)": {
+        "curves": {"design": "leader-challenger", "pool_first_tap": True}
+    },
+    "curve-bo, known noise, leader-challenger design (4.1.8)": {
+        "curves": {"noise": "known", "design": "leader-challenger"}
+    },
 }
 
 
@@ -126,9 +135,9 @@ def one_run(variant: str, seed: int) -> tuple[float, np.ndarray, float, float, i
     torch.set_num_threads(1)
     task = TaskSpec("curvature", {"c": 0.1}).task
     bounds = Bounds(*task.param_bounds)
-    curves_bo = bool(VARIANTS[variant].get("curves"))
+    curves_bo = "curves" in VARIANTS[variant]
     if curves_bo:
-        bo = ThresholdCurveBO(bounds, rng=seed, cost=task.c)
+        bo = ThresholdCurveBO(bounds, rng=seed, cost=task.c, **VARIANTS[variant]["curves"])
     else:
         bo = BayesOpt(bounds, n_init=36, rng=seed, **{"acquisition": "ucb", **VARIANTS[variant]})
     rng = np.random.default_rng(1000 + seed)
@@ -152,8 +161,8 @@ def one_run(variant: str, seed: int) -> tuple[float, np.ndarray, float, float, i
             other = TaskSpec("curvature", {"c": c}).task
             theta = bo.recommend(c=c)[None, :]
             by_c[c] = float(grid_returns(other, theta, 5000, np.random.default_rng(7))[0].mean())
-        # the GP over the focal point: its one lengthscale, for both columns
-        lengthscales = np.repeat(bo.fit().covar_module.lengthscale.flatten()[0].item(), 2)
+        # the GPs over the focal point: the lengthscales of the taps' and the errors' outputs
+        lengthscales = bo.lengthscales()
     else:
         # the input lengthscales: the last two before the noise (the nn kernel's bias first)
         lengthscales = np.array(bo.hyperparameters[-3:-1])
