@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -260,13 +260,107 @@ class ContourEngine:
         else:
             fast = _ProbabilityBeliefs if reference else _CompiledBeliefs
             beliefs = fast(self.probabilities, min(self.slots, n))
-        taps, active, track, unsure = self._episodes(beliefs, thr, off, policy, u)
+        if isinstance(beliefs, _CompiledBeliefs) and self._compiled_world() is not None:
+            taps, active, track, unsure = self._compiled_episodes(thr, off, policy, u)
+        else:
+            taps, active, track, unsure = self._episodes(beliefs, thr, off, policy, u)
         if unsure.any():
             again = np.flatnonzero(unsure)
             exact_beliefs = _LogBeliefs(self.log_likelihood, min(self.slots, again.size))
             t, a, e, _ = self._episodes(exact_beliefs, thr[again], off[again], policy, u[again])
             taps[again], active[again], track[again] = t, a, e
         return ContourBatch(taps, active, track, unsure)
+
+    def _compiled_world(self) -> tuple[Any, ...] | None:
+        """The arrays of the world's look-up for the compiled loop; None unless it can take it.
+
+        The compiled loop does :class:`~activetouch.tasks.contour.ContourWorld`'s
+        and :class:`~activetouch.tasks.replay.ReplayWorld`'s look-up itself, so
+        it runs only for those classes' own ``lookup``, ``state_of``,
+        ``nearest_class`` and ``nearest`` (a subclass that overrides one takes
+        the loop that calls it).
+        """
+        from activetouch.tasks.contour import ContourWorld as Concrete
+
+        world = self.world
+        if not isinstance(world, Concrete) or not isinstance(world.replay, ReplayWorld):
+            return None
+        for cls, base, names in (
+            (type(world), Concrete, ("lookup", "state_of", "nearest_class")),
+            (type(world.replay), ReplayWorld, ("lookup", "nearest")),
+        ):
+            if any(getattr(cls, name) is not getattr(base, name) for name in names):
+                return None
+        positions, group_of, n_groups, sizes, starts, order = world.replay.lookup_tables()
+        return (
+            np.array([world.radius, world.edge_position]),
+            np.ascontiguousarray(world.replay.classes, dtype=float),
+            bool(world._neighbours_suffice),
+            np.ascontiguousarray(positions, dtype=float),
+            np.ascontiguousarray(group_of, dtype=np.intp),
+            int(n_groups),
+            np.ascontiguousarray(sizes, dtype=np.intp),
+            np.ascontiguousarray(starts, dtype=np.intp),
+            np.ascontiguousarray(order, dtype=np.intp),
+        )
+
+    def _compiled_episodes(
+        self, thr: np.ndarray, off: np.ndarray, policy: ContourPolicy, u: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_episodes` with the fast arithmetic, every step but NumPy's trigonometry compiled.
+
+        Per step, over the slots still running: ``cos`` and ``sin`` of the
+        moves (NumPy), the moves (:func:`~activetouch.tasks.kernels.contour.move_slots`),
+        ``arctan2`` and ``hypot`` of the positions (NumPy, as
+        :meth:`ContourWorld.state_of` calls them), then everything else in
+        :func:`~activetouch.tasks.kernels.contour.contour_step`: the same
+        operations in the same order as :meth:`_episodes` with
+        :class:`_CompiledBeliefs`, so the same episodes bit for bit.
+        """
+        from activetouch.tasks.kernels.contour import contour_step, move_slots
+        from activetouch.tasks.kernels.focal import pairwise_plan
+
+        n = thr.size
+        taps = np.zeros(n, dtype=np.intp)
+        active, track = np.zeros(n), np.zeros(n)
+        unsure = np.zeros(n, dtype=bool)
+        if n == 0:
+            return taps, active, track, unsure
+        world = self._compiled_world()
+        assert world is not None
+        table = np.ascontiguousarray(self.probabilities)
+        u = np.ascontiguousarray(u, dtype=float)
+        start = np.ascontiguousarray(self.world.start_positions(u[:, :2]), dtype=float)
+        centre = np.ascontiguousarray(self.world.centre, dtype=float)  # type: ignore[attr-defined]
+        m = min(self.slots, n)
+        slots_i = np.zeros((m, 5), dtype=np.intp)  # episode, taps, sequence, iteration, ends
+        slots_i[:, 0] = np.arange(m)
+        xy = start[:m].copy()
+        normal = np.full(m, -np.pi / 2)  # ContourFollower.reset
+        moving = np.zeros(m, dtype=bool)
+        angle, length = np.zeros(m), np.zeros(m)
+        p = np.ones((m, len(self.where), len(self.what)))
+        offset, total = np.zeros(m, dtype=np.intp), np.ones(m)
+        d = np.empty((m, 2))
+        upcoming = np.array([m], dtype=np.intp)
+        policy_f = np.array([policy.focal_point, policy.step, self.where.spacing], dtype=float)
+        policy_i = np.array(
+            [policy.iterations, policy.max_corrections, policy.max_taps], dtype=np.intp
+        )
+        plan = pairwise_plan(len(self.where))
+        where_values = np.ascontiguousarray(self.where.values, dtype=float)
+        what_values = np.ascontiguousarray(self.what.values, dtype=float)
+        thr, off = np.ascontiguousarray(thr), np.ascontiguousarray(off)
+        while m:
+            move_slots(m, xy, moving, length, np.cos(angle[:m]), np.sin(angle[:m]), centre, d)
+            dm = d[:m]
+            polar, hyp = np.arctan2(dm[:, 1], dm[:, 0]), np.hypot(dm[:, 0], dm[:, 1])
+            m = contour_step(
+                m, polar, hyp, slots_i, xy, normal, moving, angle, length, p, offset, total,
+                *world, table, plan, where_values, what_values, policy_f, policy_i,
+                thr, off, u, start, upcoming, taps, active, track, unsure, SLACK,
+            )  # fmt: skip
+        return taps, active, track, unsure
 
     def _episodes(
         self,

@@ -21,6 +21,8 @@ BLAS or on thread settings.
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -86,38 +88,8 @@ def update_contour_beliefs(
     m, n_where, n_what = p.shape
     stack = np.empty(plan.shape[0])
     for s in range(m):
-        t, o = taps[s], offset[s]
         w = what[s]
-        w[:] = 0.0
-        for f in range(n_where):
-            g = (f - o) % n_where
-            prow, lrow = p[s, f], table[t, g]
-            a0 = a1 = a2 = a3 = 0.0
-            j = 0
-            while j + 4 <= n_what:
-                v0 = prow[j] * lrow[j]
-                v1 = prow[j + 1] * lrow[j + 1]
-                v2 = prow[j + 2] * lrow[j + 2]
-                v3 = prow[j + 3] * lrow[j + 3]
-                prow[j], prow[j + 1], prow[j + 2], prow[j + 3] = v0, v1, v2, v3
-                w[j] += v0
-                w[j + 1] += v1
-                w[j + 2] += v2
-                w[j + 3] += v3
-                a0 += v0
-                a1 += v1
-                a2 += v2
-                a3 += v3
-                j += 4
-            acc = (a0 + a1) + (a2 + a3)
-            while j < n_what:
-                v = prow[j] * lrow[j]
-                prow[j] = v
-                w[j] += v
-                acc += v
-                j += 1
-            where[s, g] = acc
-        tot = _pairwise(where[s], plan, stack)
+        tot = _update_slot(p, s, table, taps[s], offset[s], plan, stack, where[s], w)
         inverse = 1.0 / tot
         for g in range(n_where):
             where[s, g] *= inverse
@@ -131,3 +103,310 @@ def update_contour_beliefs(
         total[s] = tot
         tie_where[s] = _near_tie(where[s], slack)
         tie_what[s] = _near_tie(w, slack)
+
+
+_DEGREES = 180.0 / np.pi
+"""``np.degrees``'s factor (NumPy multiplies by ``180 / pi``; checked in the tests)."""
+_RADIANS = np.pi / 180.0
+"""``np.radians``'s factor."""
+_HALF_PI = np.pi / 2
+
+
+@numba.njit(cache=True, nogil=True)
+def np_mod(a, b):  # pragma: no cover - compiled
+    """NumPy's float ``a % b`` (``npy_divmod``): ``fmod``, moved to the sign of ``b``."""
+    mod = np.fmod(a, b)
+    if b == 0.0:
+        return mod
+    if mod != 0.0:
+        if (b < 0.0) != (mod < 0.0):
+            mod += b
+    else:
+        mod = math.copysign(0.0, b)
+    return mod
+
+
+@numba.njit(cache=True, nogil=True)
+def _argmax(a):  # pragma: no cover - compiled
+    """``np.argmax`` of a 1-D float array: the first largest entry (the first NaN if any)."""
+    best, k = a[0], 0
+    if best != best:
+        return 0
+    for i in range(1, a.size):
+        v = a[i]
+        if v != v:
+            return i
+        if v > best:
+            best, k = v, i
+    return k
+
+
+@numba.njit(cache=True, nogil=True)
+def _searchsorted(a, x):  # pragma: no cover - compiled
+    """``np.searchsorted(a, x)`` (side "left") for sorted ``a`` and a number ``x``."""
+    lo, hi = 0, a.size
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if a[mid] < x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@numba.njit(cache=True, nogil=True)
+def _circular_distance(c, a):  # pragma: no cover - compiled
+    """``|((c - a + 180) mod 360) - 180|``, in NumPy's order of operations."""
+    return abs(np_mod(c - a + 180.0, 360.0) - 180.0)
+
+
+@numba.njit(cache=True, nogil=True)
+def _nearest_class(classes, neighbours, a):  # pragma: no cover - compiled
+    """:meth:`ContourWorld.nearest_class` of one angle (degrees)."""
+    n = classes.size
+    if not neighbours:
+        best, k = _circular_distance(classes[0], a), 0
+        for i in range(1, n):
+            d = _circular_distance(classes[i], a)
+            if d < best:
+                best, k = d, i
+        return k
+    above = _searchsorted(classes, a)
+    below, above = (above - 1) % n, above % n
+    d_below, d_above = _circular_distance(classes[below], a), _circular_distance(classes[above], a)
+    if d_below < d_above:
+        return below
+    if d_above < d_below:
+        return above
+    return min(below, above)
+
+
+@numba.njit(cache=True, nogil=True)
+def _nearest_position(p, x):  # pragma: no cover - compiled
+    """:meth:`ReplayWorld.nearest` of one position."""
+    if p.size == 1:
+        return 0
+    j = min(max(_searchsorted(p, x), 1), p.size - 1)
+    if abs(x - p[j - 1]) <= abs(p[j] - x):
+        return j - 1
+    return j
+
+
+@numba.njit(cache=True, nogil=True)
+def _update_slot(p, s, table, t, o, plan, stack, where, w):  # pragma: no cover - compiled
+    """Slot ``s``'s update by tap ``t`` (offset ``o``); its marginals (unnormalised) and total."""
+    n_where, n_what = p.shape[1], p.shape[2]
+    w[:] = 0.0
+    for f in range(n_where):
+        g = (f - o) % n_where
+        prow, lrow = p[s, f], table[t, g]
+        a0 = a1 = a2 = a3 = 0.0
+        j = 0
+        while j + 4 <= n_what:
+            v0 = prow[j] * lrow[j]
+            v1 = prow[j + 1] * lrow[j + 1]
+            v2 = prow[j + 2] * lrow[j + 2]
+            v3 = prow[j + 3] * lrow[j + 3]
+            prow[j], prow[j + 1], prow[j + 2], prow[j + 3] = v0, v1, v2, v3
+            w[j] += v0
+            w[j + 1] += v1
+            w[j + 2] += v2
+            w[j + 3] += v3
+            a0 += v0
+            a1 += v1
+            a2 += v2
+            a3 += v3
+            j += 4
+        acc = (a0 + a1) + (a2 + a3)
+        while j < n_what:
+            v = prow[j] * lrow[j]
+            prow[j] = v
+            w[j] += v
+            acc += v
+            j += 1
+        where[g] = acc
+    return _pairwise(where, plan, stack)
+
+
+@numba.njit(cache=True, nogil=True)
+def move_slots(m, xy, moving, length, cos, sin, centre, d):  # pragma: no cover - compiled
+    """The followers' moves (``xy += length (cos, sin)`` where ``moving``); ``d = xy - centre``."""
+    for s in range(m):
+        if moving[s]:
+            xy[s, 0] += length[s] * cos[s]
+            xy[s, 1] += length[s] * sin[s]
+        d[s, 0] = xy[s, 0] - centre[0]
+        d[s, 1] = xy[s, 1] - centre[1]
+
+
+@numba.njit(cache=True, nogil=True)
+def contour_step(
+    m,
+    polar,
+    hyp,
+    slots_i,
+    xy,
+    normal,
+    moving,
+    angle,
+    length,
+    p,
+    offset,
+    total,
+    world_f,
+    classes,
+    neighbours,
+    positions,
+    group_of,
+    n_groups,
+    sizes,
+    starts,
+    order,
+    table,
+    plan,
+    where_values,
+    what_values,
+    policy_f,
+    policy_i,
+    thr,
+    off,
+    u,
+    start,
+    upcoming,
+    taps,
+    active,
+    track,
+    unsure,
+    slack,
+):  # pragma: no cover - compiled
+    """One step of :class:`~activetouch.tasks.contour_batch.ContourEngine`'s loop, every slot.
+
+    Given each slot's ``polar = arctan2(dy, dx)`` and ``hyp = hypot(dx, dy)``
+    (computed with NumPy, as the world does), for each of the ``m`` slots:
+    the world's look-up (tangent angle, radial position, nearest class and
+    recording), the belief's update and marginals (as
+    :func:`update_contour_beliefs`), the follower's decision, the
+    bookkeeping of the episode's terms, the restart or shift of the belief,
+    and the move to make next (``angle``, ``length`` where ``moving``; its
+    cosine and sine are NumPy's, applied by :func:`move_slots`); a finished
+    episode's slot takes the next episode (``upcoming[0]``), and with none
+    left the finished slots are dropped (the others moved down, in order).
+    Every operation is the one the numpy loop does, in its order. Returns
+    the number of slots still running.
+
+    ``slots_i`` columns: episode, taps so far, taps of the current
+    correction sequence, iteration, correction sequences ended.
+    ``world_f``: radius, edge position. ``policy_f``: focal point, step,
+    "where" spacing. ``policy_i``: iterations, max corrections, max taps.
+    """
+    n_where, n_what = p.shape[1], p.shape[2]
+    size = n_where * n_what
+    radius, edge = world_f[0], world_f[1]
+    focal, step, spacing = policy_f[0], policy_f[1], policy_f[2]
+    iterations, max_corrections, max_taps = policy_i[0], policy_i[1], policy_i[2]
+    n = thr.size
+    stack = np.empty(plan.shape[0])
+    where, what = np.empty(n_where), np.empty(n_what)
+    alive = np.ones(m, dtype=np.bool_)
+    dropped = 0
+    for s in range(m):
+        e = slots_i[s, 0]
+        # the world: ContourWorld.state_of, nearest_class, ReplayWorld.lookup
+        a = np_mod(polar[s] * _DEGREES + 90.0, 360.0)
+        r = hyp[s] - radius + edge
+        k = _nearest_class(classes, neighbours, a)
+        group = k * n_groups + group_of[_nearest_position(positions, r)]
+        count = sizes[group]
+        pick = min(int(u[e, 2 + slots_i[s, 1]] * count), count - 1)
+        tap = order[starts[group] + pick]
+        # the belief
+        tot = _update_slot(p, s, table, tap, offset[s], plan, stack, where, what)
+        inverse = 1.0 / tot
+        for g in range(n_where):
+            where[g] *= inverse
+        for j in range(n_what):
+            what[j] *= inverse
+        if tot < 1e-20:
+            for f in range(n_where):
+                for j in range(n_what):
+                    p[s, f, j] *= inverse
+            tot = 1.0
+        total[s] = tot
+        tie_where, tie_what = _near_tie(where, slack), _near_tie(what, slack)
+        # the follower's decision (ContourFollower.decide)
+        slots_i[s, 1] += 1
+        tapped = slots_i[s, 1]
+        best_where, best_what = _argmax(where), _argmax(what)
+        p_best = what[best_what]
+        est_where, est_what = where_values[best_where], what_values[best_what]
+        t = thr[e]
+        slots_i[s, 2] += 1
+        iteration, ends = slots_i[s, 3], slots_i[s, 4]
+        limit = slots_i[s, 2] == max_corrections
+        end = (p_best >= t) or limit
+        final = end and iteration == iterations
+        forced = (not end) and tapped >= max_taps
+        ended = end or forced
+        scored = ended and ends > 0
+        predict = end and not final
+        correct = not ended
+        first = correct and iteration == 0
+        doubt = ((not limit) and abs(p_best - t) <= slack) or (tie_what and (predict or first))
+        doubt = doubt or (tie_where and (correct or scored))
+        if doubt:
+            unsure[e] = True
+        if scored:
+            track[e] += abs(est_where - focal)
+        if ended:
+            slots_i[s, 4] = ends + 1
+        moving[s] = predict or correct
+        if predict:
+            slots_i[s, 3] = iteration + 1
+            slots_i[s, 2] = 0
+            direction = (est_what + off[e]) * _RADIANS
+            normal[s] = direction - _HALF_PI
+            angle[s], length[s] = direction, step
+            p[s] = 1.0
+            offset[s] = 0
+        if correct:
+            if iteration == 0:
+                normal[s] = est_what * _RADIANS - _HALF_PI
+            delta = focal - est_where
+            angle[s], length[s] = normal[s], delta
+            active[e] += abs(delta)
+            cells = int(np.rint(delta / spacing))
+            if cells != 0:
+                o = (offset[s] - cells) % n_where
+                offset[s] = o
+                fill = tot / size
+                c = min(abs(cells), n_where)
+                for i in range(c):
+                    g = i if cells > 0 else n_where - 1 - i
+                    p[s, (g + o) % n_where] = fill
+        if final or forced:
+            taps[e] = tapped
+            if upcoming[0] < n:
+                new = upcoming[0]
+                upcoming[0] = new + 1
+                slots_i[s, 0] = new
+                slots_i[s, 1:] = 0
+                xy[s, 0], xy[s, 1] = start[new, 0], start[new, 1]
+                normal[s] = -_HALF_PI
+                p[s] = 1.0
+                offset[s] = 0
+            else:
+                alive[s] = False
+                dropped += 1
+    if dropped:
+        k = 0
+        for s in range(m):
+            if not alive[s]:
+                continue
+            if k != s:
+                slots_i[k] = slots_i[s]
+                xy[k] = xy[s]
+                normal[k], moving[k], angle[k], length[k] = normal[s], moving[s], angle[s], length[s]
+                p[k] = p[s]
+                offset[k], total[k] = offset[s], total[s]
+            k += 1
+    return m - dropped
