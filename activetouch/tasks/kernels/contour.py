@@ -405,7 +405,8 @@ def contour_step(
             if k != s:
                 slots_i[k] = slots_i[s]
                 xy[k] = xy[s]
-                normal[k], moving[k], angle[k], length[k] = normal[s], moving[s], angle[s], length[s]
+                normal[k], moving[k] = normal[s], moving[s]
+                angle[k], length[k] = angle[s], length[s]
                 p[k] = p[s]
                 offset[k], total[k] = offset[s], total[s]
             k += 1
