@@ -317,7 +317,7 @@ class ContourEngine:
         operations in the same order as :meth:`_episodes` with
         :class:`_CompiledBeliefs`, so the same episodes bit for bit.
         """
-        from activetouch.tasks.kernels.contour import contour_step, move_slots
+        from activetouch.tasks.kernels import contour as kernel
         from activetouch.tasks.kernels.focal import pairwise_plan
 
         n = thr.size
@@ -331,7 +331,8 @@ class ContourEngine:
         table = np.ascontiguousarray(self.probabilities)
         u = np.ascontiguousarray(u, dtype=float)
         start = np.ascontiguousarray(self.world.start_positions(u[:, :2]), dtype=float)
-        centre = np.ascontiguousarray(self.world.centre, dtype=float)  # type: ignore[attr-defined]
+        concrete: Any = self.world  # a ContourWorld (_compiled_world checked it)
+        centre = np.ascontiguousarray(concrete.centre, dtype=np.float64)
         m = min(self.slots, n)
         slots_i = np.zeros((m, 5), dtype=np.intp)  # episode, taps, sequence, iteration, ends
         slots_i[:, 0] = np.arange(m)
@@ -351,11 +352,13 @@ class ContourEngine:
         where_values = np.ascontiguousarray(self.where.values, dtype=float)
         what_values = np.ascontiguousarray(self.what.values, dtype=float)
         thr, off = np.ascontiguousarray(thr), np.ascontiguousarray(off)
+        step: Any = kernel.contour_step  # a numba dispatcher: mypy cannot see its arguments
         while m:
-            move_slots(m, xy, moving, length, np.cos(angle[:m]), np.sin(angle[:m]), centre, d)
+            turn = angle[:m]
+            kernel.move_slots(m, xy, moving, length, np.cos(turn), np.sin(turn), centre, d)
             dm = d[:m]
             polar, hyp = np.arctan2(dm[:, 1], dm[:, 0]), np.hypot(dm[:, 0], dm[:, 1])
-            m = contour_step(
+            m = step(
                 m, polar, hyp, slots_i, xy, normal, moving, angle, length, p, offset, total,
                 *world, table, plan, where_values, what_values, policy_f, policy_i,
                 thr, off, u, start, upcoming, taps, active, track, unsure, SLACK,

@@ -190,3 +190,68 @@ def test_overridden_parts_run_the_generic_loop(short):
         own.run_batch([[0.5, 0.0]])
     loop = own.batch([[0.5, 0.0]], generators(1, 2, 9))
     np.testing.assert_array_equal(loop, short.batch([[0.5, 0.0]], generators(1, 2, 9)))
+
+
+def test_numpys_float_remainder_and_angle_factors_in_the_compiled_loop():
+    """The compiled loop's ``%``, degrees and radians are NumPy's, bit for bit."""
+    from activetouch.tasks.kernels import contour as kernel
+
+    rng = np.random.default_rng(3)
+    a = np.r_[
+        rng.uniform(-1e3, 1e3, 2000),
+        rng.uniform(-1e-12, 1e-12, 100),
+        [0.0, -0.0, 360.0, -360.0, 720.0, 180.0, -180.0, 359.99999999999994, -1e-300, 1e300],
+    ]
+    for b in (360.0, -360.0, 1.5):
+        got = np.array([kernel.np_mod(x, b) for x in a])
+        np.testing.assert_array_equal(got, np.mod(a, b))
+        assert np.array_equal(np.signbit(got), np.signbit(np.mod(a, b)))
+    np.testing.assert_array_equal(a * kernel._DEGREES, np.degrees(a))
+    np.testing.assert_array_equal(a * kernel._RADIANS, np.radians(a))
+
+
+@pytest.mark.parametrize("neighbours", [True, False])
+def test_the_compiled_loop_gives_the_python_loops_episodes(short, monkeypatch, neighbours):
+    """The whole step compiled (NumPy's trigonometry aside) gives the episodes of the Python
+    loop over the same fused update, through slot refills, drops and exact reruns (a slack of
+    1e-3 doubts a share of the decisions), with either nearest-class search."""
+    import copy
+
+    monkeypatch.setattr(contour_batch, "SLACK", 1e-3)
+    engine = copy.copy(short.engine)
+    engine.slots = 8
+    if not neighbours:
+        engine.world = copy.copy(engine.world)
+        engine.world._neighbours_suffice = False
+    assert engine._compiled_world() is not None
+    rng = np.random.default_rng(11)
+    lo, hi = short.param_bounds
+    thetas = lo + (hi - lo) * rng.random((40, 2))
+    draws = ContourDraws.sample(40, short.engine_policy.max_taps, rng)
+    thr, off, policy = thetas[:, 0], thetas[:, 1], short.engine_policy
+    new = engine.run(thr, off, policy, draws=draws)
+    beliefs = contour_batch._CompiledBeliefs(engine.probabilities, 8)
+    old = engine._episodes(beliefs, thr, off, policy, draws.uniforms)
+    for f, got, want in zip(
+        FIELDS, engine._compiled_episodes(thr, off, policy, draws.uniforms), old, strict=True
+    ):
+        np.testing.assert_array_equal(got, want, err_msg=f)
+    assert 0 < new.rerun.sum() < 40
+    np.testing.assert_array_equal(new.rerun, old[3])
+
+
+def test_a_world_with_its_own_lookup_takes_the_python_loop(short):
+    class OwnWorld(ContourWorld):
+        def state_of(self, xy):
+            return super().state_of(xy)
+
+    import copy
+
+    engine = copy.copy(short.engine)
+    engine.world = OwnWorld(short.engine.world.replay, short.engine.world.radius)
+    assert engine._compiled_world() is None
+    batch = engine.run([0.5, 0.9], [0.0, 10.0], short.engine_policy, rng=np.random.default_rng(0))
+    ref = short.engine.run(
+        [0.5, 0.9], [0.0, 10.0], short.engine_policy, rng=np.random.default_rng(0)
+    )
+    np.testing.assert_array_equal(batch.taps, ref.taps)
