@@ -17,6 +17,12 @@ generic loop's either way; the order here is fixed (four partial sums per
 "where" row, the rows in storage order for "what", numpy's pairwise sum of
 the "where" marginal for the total), so the results do not depend on the
 BLAS or on thread settings.
+
+:func:`contour_step` is the engine's whole step but for NumPy's
+trigonometry (its default path): the world's look-up, that update, the
+follower's decision, the bookkeeping, restarts, shifts and slot refills,
+every operation the numpy loop's in its order; :func:`move_slots` applies
+the moves with NumPy's ``cos`` and ``sin``.
 """
 
 from __future__ import annotations
