@@ -29,17 +29,21 @@ def test_numpys_table_is_found_and_verified_where_numpy_uses_its_svml_tanh():
 
 def test_equals_np_tanh_bit_for_bit_on_four_million_values_and_the_specials():
     rng = np.random.default_rng(0)
-    h = np.concatenate(
-        [
-            rng.normal(0.0, 3.0, (20000, 50)),
-            rng.uniform(-25.0, 25.0, (20000, 50)),
-            np.exp(rng.uniform(-745.0, 710.0, (20000, 50))) * rng.choice([-1.0, 1.0], (20000, 50)),
-            np.tile(kernel.probe_inputs()[0, :50], (20000, 1)),
-        ]
-    )
-    bias = rng.normal(0.0, 1.0, 50)
-    bias[:3] = (-0.0, 0.0, np.inf)
-    expected = np.tanh(h + bias)
+    # magnitudes up to the largest double (exp overflows to inf at the top), and an infinite
+    # bias (inf - inf is NaN): both are inputs the kernel must treat as np.tanh does
+    with np.errstate(over="ignore", invalid="ignore"):
+        h = np.concatenate(
+            [
+                rng.normal(0.0, 3.0, (20000, 50)),
+                rng.uniform(-25.0, 25.0, (20000, 50)),
+                np.exp(rng.uniform(-745.0, 710.0, (20000, 50)))
+                * rng.choice([-1.0, 1.0], (20000, 50)),
+                np.tile(kernel.probe_inputs()[0, :50], (20000, 1)),
+            ]
+        )
+        bias = rng.normal(0.0, 1.0, 50)
+        bias[:3] = (-0.0, 0.0, np.inf)
+        expected = np.tanh(h + bias)
     kernel.add_tanh(h, bias)
     assert same_bits(h, expected)
 
