@@ -55,7 +55,7 @@ def test_equals_np_tanh_bit_for_bit_on_four_million_values_and_the_specials():
 )
 def test_equals_np_tanh_for_any_float(h, b):
     bias = np.full(h.shape[1], b)
-    with np.errstate(invalid="ignore"):  # inf - inf
+    with np.errstate(invalid="ignore", over="ignore"):  # inf - inf; the largest floats' sum
         expected = np.tanh(h + bias)
     kernel.add_tanh(h, bias)
     assert same_bits(h, expected)
