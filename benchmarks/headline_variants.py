@@ -20,10 +20,11 @@ dissertation's other covariance, the non-stationary neural-network kernel,
 whose sigmoids suit a plateau next to a step), and one about the
 acquisition (BoTorch's noisy expected improvement, one of the criteria for
 noisy objectives of Picheny et al. 2013). Every variant reports the taps its
-100 episodes used; the last three are not BO-UCB but the optimiser of threshold
+100 episodes used; the last four are not BO-UCB but the optimiser of threshold
 curves (``curve-bo``, :class:`~activetouch.search.curve_bo.ThresholdCurveBO`)
-in its default configuration and in two others measured in docs/results.md
-4.1.8; they also report the returns of their
+in its default configuration (docs/results.md 4.1.9) and in three others
+measured in docs/results.md 4.1.7 and 4.1.8 (``--only curve-bo`` runs the
+four); they also report the returns of their
 recommendations for c = 1, 0.01, 0.001 from the same runs. For curve-bo the
 lengthscales column holds the taps' and the errors' GPs' (equal unless
 ``noise="known"``).
@@ -113,12 +114,17 @@ VARIANTS = {
         "acquisition": BoTorchAcquisition(noisy_expected_improvement, name="qLogNEI"),
         "optimiser": OptimizeAcqf(),
     },
-    "curve-bo (threshold curves, docs/results.md 4.1.7)": {"curves": {}},
-    "curve-bo, leader-challenger design, pooled first tap (4.1.8)": {
-        "curves": {"design": "leader-challenger", "pool_first_tap": True}
+    "curve-bo (the default: per-output noise, leader-challenger design, pooled first tap; 4.1.9)": {
+        "curves": {}
+    },
+    "curve-bo as first built (fitted noise, UCB design; 4.1.7)": {
+        "curves": {"noise": "fitted", "design": "ucb", "pool_first_tap": False}
+    },
+    "curve-bo, fitted noise, leader-challenger design, pooled first tap (4.1.8)": {
+        "curves": {"noise": "fitted", "design": "leader-challenger", "pool_first_tap": True}
     },
     "curve-bo, known noise, leader-challenger design (4.1.8)": {
-        "curves": {"noise": "known", "design": "leader-challenger"}
+        "curves": {"noise": "known", "design": "leader-challenger", "pool_first_tap": False}
     },
 }
 

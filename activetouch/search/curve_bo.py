@@ -6,8 +6,8 @@ counterfactual (its moves do not depend on it, see
 threshold, the cap, and so yields its outcome at every threshold below
 it. The search is Bayesian optimisation over the *other* parameters (for
 ActiveFocal, the focal point): a BoTorch ``SingleTaskGP`` with one output per
-threshold of a grid (sharing their hyperparameters, see
-:meth:`ThresholdCurveBO.fit`) models the
+threshold of a grid (one lengthscale shared, each output its own signal
+and noise variance, see :meth:`ThresholdCurveBO.fit`) models the
 expected taps and the error rate at each threshold as functions of those
 parameters. Every other trial asks for the parameters maximising the
 upper confidence bound of the best threshold's return ``-(c T + e)`` (the
@@ -42,7 +42,7 @@ from activetouch.search.optimiser import (
 from activetouch.threads import limited_threads
 
 #: How the GPs' observation noise is set (see :class:`ThresholdCurveBO`).
-NOISE_MODELS = ("known", "fitted")
+NOISE_MODELS = ("known", "fitted", "per-output")
 #: How trials after the initial design choose their parameters (see :class:`ThresholdCurveBO`).
 DESIGNS = ("leader-challenger", "ucb")
 #: What the recommendation's caution compares (see :class:`ThresholdCurveBO`).
@@ -93,26 +93,30 @@ class ThresholdCurveBO(Optimiser):
         falls steeply where a threshold passes the MAP probability most
         episodes reach after a given tap, and the data place that step
         only to within a few hundredths.
-    noise : {"fitted", "known"}
-        ``"fitted"``: one GP fit to the return at the best threshold gives
+    noise : {"per-output", "fitted", "known"}
+        ``"per-output"`` (the default): one lengthscale for every output,
+        and each output its own signal variance and noise, all chosen by the
+        summed marginal likelihood of the outputs (see
+        :func:`per_output_model`; docs/results.md 4.1.9 measures it against
+        the others). ``"fitted"``: one GP fit to the return at the best threshold gives
         every output its lengthscale and noise (in standardised units).
         ``"known"``: the taps' outputs get theirs from a fit to the taps at
         that threshold, and the errors' outputs a noise fixed at each one's
         Bernoulli variance at the pooled error rate, with a fitted signal
         variance and lengthscale (docs/results.md 4.1.8 compares them).
-    design : {"ucb", "leader-challenger"}
-        After the initial design, every trial maximises the upper confidence
-        bound (``"ucb"``), or every other trial goes to the current
-        recommendation's parameters instead (``"leader-challenger"``, as in
-        best-arm identification), so that the recommended point has its own
-        episodes.
+    design : {"leader-challenger", "ucb"}
+        After the initial design, every other trial goes to the current
+        recommendation's parameters (``"leader-challenger"``, the default, as
+        in best-arm identification), so that the recommended point has its
+        own episodes, and the rest maximise the upper confidence bound; or
+        every trial maximises it (``"ucb"``).
     pool_first_tap : bool
         Replace each episode's outcome where it decides at its first tap by
         the mean over all episodes: the first tap comes before any move, so
         its outcome does not depend on the parameters searched (unbiased,
-        and less noisy at low thresholds). True of ActiveFocal, whose first
-        tap is at the episode's random start; turn it off for a family
-        whose other parameters place the first tap.
+        and less noisy at low thresholds). True (the default) of
+        ActiveFocal, whose first tap is at the episode's random start; turn
+        it off for a family whose other parameters place the first tap.
     caution_over : {"policies", "points"}
         ``"policies"``: the caution's lower bound is maximised over every
         (point, threshold) pair; ``"points"``: each point's threshold is
@@ -143,9 +147,9 @@ class ThresholdCurveBO(Optimiser):
         candidates: int = 201,
         caution: float = 1.0,
         margin: float = 0.02,
-        noise: str = "fitted",
-        design: str = "ucb",
-        pool_first_tap: bool = False,
+        noise: str = "per-output",
+        design: str = "leader-challenger",
+        pool_first_tap: bool = True,
         caution_over: str = "policies",
     ) -> None:
         super().__init__(bounds, rng)
@@ -205,7 +209,7 @@ class ThresholdCurveBO(Optimiser):
         self._curves: ThresholdCurves | None = None
         self._staged: ThresholdCurves | None = None
         # the last fit, keyed by (episodes, c): ask and recommend of one trial share it
-        self._model: tuple[tuple[int, float], Model] | None = None
+        self._model: tuple[tuple[int, float | None], Model] | None = None
         self._design = self._initial_design()
         self._candidates = self._candidate_set()
 
@@ -296,8 +300,10 @@ class ThresholdCurveBO(Optimiser):
     def fit(self, c: float | None = None) -> Model:
         """The GP of expected taps and error at every threshold (2 m outputs) on the data.
 
-        With ``noise="fitted"`` the outputs share one lengthscale and one
-        noise level (in each output's standardised units), fitted by
+        With ``noise="per-output"`` it is :func:`per_output_model` of the
+        outcomes, which does not depend on ``c``. With ``noise="fitted"``
+        the outputs share one lengthscale and one noise level (in each
+        output's standardised units), fitted by
         marginal likelihood to the return ``-(c T + e)`` at the threshold
         with the best mean: a single small fit per trial, and the 2 m
         posteriors then cost one batched Cholesky factorisation. With
@@ -310,7 +316,8 @@ class ThresholdCurveBO(Optimiser):
         from botorch.models import ModelListGP
 
         c = self.cost if c is None else c
-        key = (self.n_observations, float(c))
+        # the per-output fit is the same for every c: one fit serves every recommendation
+        key = (self.n_observations, None if self.noise == "per-output" else float(c))
         if self._model is not None and self._model[0] == key:
             return self._model[1]
         curves = self.curves
@@ -327,8 +334,10 @@ class ThresholdCurveBO(Optimiser):
             # outputs constant over the episodes (every episode one tap at a low threshold)
             warnings.simplefilter("ignore", InputDataWarning)
             torch.manual_seed(self.n_observations)
-            if self.noise == "known":
-                model: Model = ModelListGP(
+            if self.noise == "per-output":
+                model: Model = per_output_model(x, np.hstack([taps, error]))
+            elif self.noise == "known":
+                model = ModelListGP(
                     _shared_model(x, taps, taps[:, best], known_noise=False),
                     _shared_model(x, error, error[:, best], known_noise=True),
                 )
@@ -379,6 +388,8 @@ class ThresholdCurveBO(Optimiser):
         if isinstance(model, ModelListGP):
             parts = [self._marginals(sub) for sub in model.models]
             return np.hstack([p[0] for p in parts]), np.hstack([p[1] for p in parts])
+        if self.noise == "per-output":
+            return _per_output_marginals(model, self._candidates)
         with torch.no_grad(), limited_threads(1):
             x = model.train_inputs[0][0]
             points = torch.as_tensor(self._candidates, dtype=torch.float64)
@@ -540,6 +551,134 @@ def _shared_model(x: Any, y: np.ndarray, target: np.ndarray, known_noise: bool) 
         model.mean_module.raw_constant.zero_()
     model.eval()
     return model
+
+
+#: Lengthscales (unit box) and noise-to-signal variance ratios :func:`per_output_model` tries.
+PER_OUTPUT_LENGTHSCALES = np.geomspace(0.02, 2.0, 25)
+PER_OUTPUT_RATIOS = np.geomspace(1e-3, 1e3, 61)
+#: The smallest noise variance it sets (standardised units; BoTorch's inferred-noise floor is 1e-4).
+_NOISE_FLOOR = 1.5e-4
+
+
+def per_output_model(x: Any, y: np.ndarray) -> SingleTaskGP:
+    """A GP of every column of ``y`` (n, k): one lengthscale, per-column signal and noise variance.
+
+    Each column is standardised (BoTorch's ``Standardize``) and gets an RBF
+    kernel of its own signal variance ``s2`` and a noise variance ``r * s2``;
+    the lengthscale is shared. The hyperparameters maximise the sum over the
+    columns of each one's exact log marginal likelihood: for every
+    lengthscale of :data:`PER_OUTPUT_LENGTHSCALES`, one eigendecomposition
+    ``R = U diag(lam) U'`` of the correlation matrix gives every column's
+    likelihood at every ratio of :data:`PER_OUTPUT_RATIOS` in closed form,
+    ``s2`` at its maximum ``mean((U' z)**2 / (lam + r))`` (no priors). A
+    column of outcomes whose noise differs from the others' (a rate of rare
+    errors beside a smooth expected number of taps) so gets its own noise,
+    which one fit shared by every column cannot give, and the 2 m columns
+    cost a few milliseconds instead of a batched fit of each. A constant
+    column is known exactly (no posterior spread).
+
+    Parameters
+    ----------
+    x : torch.Tensor, shape (n, d)
+        Inputs in the unit box (float64).
+    y : ndarray, shape (n, k)
+        Outcomes, one column per output.
+
+    Returns
+    -------
+    botorch.models.SingleTaskGP
+        ``k`` outputs with batched hyperparameters, in eval mode.
+
+    Examples
+    --------
+    >>> import torch
+    >>> x = torch.linspace(0, 1, 30, dtype=torch.float64)[:, None]
+    >>> rng = np.random.default_rng(0)
+    >>> smooth = np.sin(6 * x[:, 0].numpy())
+    >>> y = np.stack([smooth + 0.01 * rng.standard_normal(30), rng.standard_normal(30)], 1)
+    >>> noise = per_output_model(x, y).likelihood.noise.reshape(-1)
+    >>> bool(noise[0] < 0.01 < 0.5 < noise[1])  # standardised units
+    True
+    """
+    import torch
+    from botorch.models import SingleTaskGP
+    from botorch.models.transforms import Standardize
+    from botorch.models.utils.gpytorch_modules import MIN_INFERRED_NOISE_LEVEL
+    from gpytorch.constraints import GreaterThan
+    from gpytorch.kernels import RBFKernel, ScaleKernel
+    from gpytorch.likelihoods import GaussianLikelihood
+
+    yt = torch.as_tensor(y, dtype=torch.float64)
+    n, k = yt.shape
+    batch = torch.Size([k])
+    # no priors: the hyperparameters maximise the marginal likelihood itself
+    likelihood = GaussianLikelihood(
+        batch_shape=batch, noise_constraint=GreaterThan(MIN_INFERRED_NOISE_LEVEL)
+    )
+    model = SingleTaskGP(
+        x, yt, likelihood=likelihood,
+        covar_module=ScaleKernel(RBFKernel(batch_shape=batch), batch_shape=batch),
+        outcome_transform=Standardize(m=k),
+    )  # fmt: skip
+    z = model.train_targets.detach().numpy().reshape(k, n).T  # (n, k), standardised
+    constant = yt.std(dim=0).numpy() < 1e-8
+    sq = torch.cdist(x, x).pow(2).numpy()
+    ratios = PER_OUTPUT_RATIOS
+    best: tuple[float, float, np.ndarray, np.ndarray] | None = None
+    for lengthscale in PER_OUTPUT_LENGTHSCALES:
+        lam, u = np.linalg.eigh(np.exp(-0.5 * sq / lengthscale**2))
+        denom = np.clip(lam, 0.0, None)[:, None] + ratios[None, :]  # (n, r)
+        s2 = ((u.T @ z) ** 2).T @ (1.0 / denom) / n  # (k, r): each column's best signal variance
+        with np.errstate(divide="ignore"):
+            loglik = -0.5 * n * np.log(s2) - 0.5 * np.log(denom).sum(axis=0)[None, :]
+        loglik[constant] = 0.0
+        j = np.argmax(loglik, axis=1)
+        total = float(loglik[np.arange(k), j].sum())
+        if best is None or total > best[0]:
+            best = (total, float(lengthscale), s2[np.arange(k), j], ratios[j])
+    assert best is not None
+    _, lengthscale, s2, ratio = best
+    s2 = np.where(constant, 1.0, s2)
+    noise = np.where(constant, 1.0, np.maximum(ratio * s2, _NOISE_FLOOR))
+    with torch.no_grad():
+        model.covar_module.base_kernel.lengthscale = torch.full((k, 1, 1), lengthscale)
+        model.covar_module.outputscale = torch.as_tensor(s2)
+        model.likelihood.noise = torch.as_tensor(noise)[:, None]
+        model.mean_module.raw_constant.zero_()
+        transform = model.outcome_transform
+        fixed = torch.as_tensor(constant).reshape(transform.stdvs.shape)
+        transform.stdvs[fixed] = 0.0
+        transform._stdvs_sq[fixed] = 0.0
+    model.eval()
+    return model
+
+
+def _per_output_marginals(model: SingleTaskGP, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Posterior mean and variance of each output of :func:`per_output_model` at ``points``, (g, k).
+
+    The outputs share the correlation matrix ``R = U diag(lam) U'``, so
+    ``(s2 R + noise I)^-1 = U diag(1 / (s2 lam + noise)) U'`` for every
+    output from one eigendecomposition.
+    """
+    import torch
+
+    with torch.no_grad(), limited_threads(1):
+        x = model.train_inputs[0][0]
+        covar = model.covar_module
+        s2 = covar.outputscale.reshape(1, -1)
+        lengthscale = covar.base_kernel.lengthscale.reshape(-1)[0]
+        noise = model.likelihood.noise.reshape(1, -1)
+        xs = x / lengthscale
+        lam, u = torch.linalg.eigh(torch.exp(-0.5 * torch.cdist(xs, xs).pow(2)))
+        at = torch.as_tensor(points, dtype=torch.float64) / lengthscale
+        a = torch.exp(-0.5 * torch.cdist(at, xs).pow(2)) @ u  # (g, n)
+        denom = s2 * lam[:, None] + noise  # (n, k)
+        zt = u.T @ model.train_targets.reshape(s2.shape[1], -1).T  # (n, k)
+        mean = s2 * (a @ (zt / denom))
+        var = (s2 - s2.pow(2) * (a.pow(2) @ (1.0 / denom))).clamp_min(0.0)
+        transform = model.outcome_transform
+        means, stdvs = transform.means.reshape(1, -1), transform.stdvs.reshape(1, -1)
+        return (mean * stdvs + means).numpy(), (var * stdvs.pow(2)).numpy()
 
 
 def _pooled_first_tap(

@@ -53,7 +53,7 @@ def test_bo_ucb_with_100_trials_gives_the_documented_result(tmp_path):
     reason="not met (docs/results.md 4.1.7, 4.1.8): on untuned seeds curve-bo's mean is 33% short",
 )
 def test_curve_bo_meets_the_criterion_of_issue_16(tmp_path):
-    """curve-bo, 10 runs of 100 single episodes at c = 0.1 (docs/results.md 4.1.7).
+    """curve-bo's default, 10 runs of 100 single episodes at c = 0.1 (docs/results.md 4.1.9).
 
     Issue 16's criterion: the mean return of the 10 runs within 10% of the
     brute-force optimum, the worst within 25%, at least 4 of 10 within 5%,
@@ -61,8 +61,9 @@ def test_curve_bo_meets_the_criterion_of_issue_16(tmp_path):
     the seeds of ``benchmarks/headline_variants.py``); and from the same
     runs, the recommendations for c = 1, 0.01 and 0.001 beat the mean
     returns of dedicated 36 + 64 BO-UCB runs (table rows 4.1.6-ucb-c*).
-    The seeds here (``learn``'s, from seed 0) are neither the ones
-    curve-bo was tuned on (100-103) nor the benchmark's.
+    The seeds here (``learn``'s, from seed 0) were not used to design the
+    default (18 December 2026: 1 of 10 within 5%, mean -0.302, worst -0.372,
+    913 taps per run).
     """
     spec = TaskSpec("curvature", {"c": 0.1})
     optimum = headline_optimum(spec.task)

@@ -98,9 +98,12 @@ def test_a_family_whose_moves_depend_on_the_threshold_is_refused():
         episode_curves(task, [[0.5, -20.0]], [np.random.default_rng(0)])
 
 
+FIRST_BUILT = {"noise": "fitted", "design": "ucb", "pool_first_tap": False}  # results.md 4.1.7
+
+
 def test_curve_bo_recommends_for_every_c_from_one_small_run(curvature):
     bounds = Bounds(*curvature.param_bounds)
-    opt = make_optimiser("curve-bo", bounds, rng=0, n_init=6, candidates=41)
+    opt = make_optimiser("curve-bo", bounds, rng=0, n_init=6, candidates=41, **FIRST_BUILT)
     result = optimise(curvature, opt, trials=24, seed=5)
     # every episode ran to the cap, 0.6, and each trial's return is its episode's
     assert np.all(result.thetas[:, 0] == 0.6) and result.returns.shape == (24, 1)
@@ -114,13 +117,15 @@ def test_curve_bo_recommends_for_every_c_from_one_small_run(curvature):
     # (on the one-tap plateau, where thresholds up to a few hundredths tie to rounding)
     assert recs[0.1][0] <= 0.05 and recs[0.1][1] == pytest.approx(-12.0, abs=1e-9)
     # resumable: the saved state gives the same next trial and recommendation
-    clone = make_optimiser("curve-bo", bounds, rng=9, n_init=6, candidates=41)
+    clone = make_optimiser("curve-bo", bounds, rng=9, n_init=6, candidates=41, **FIRST_BUILT)
     clone.load_state_dict(json.loads(json.dumps(opt.state_dict())))
     np.testing.assert_array_equal(clone.ask(), opt.ask())
     np.testing.assert_array_equal(clone.recommend(c=0.001), recs[0.001])
 
 
-@pytest.mark.parametrize("noise", ["known", "fitted"])
+# BoTorch's posterior rounds the variance where the data pin an output down (a constant column)
+@pytest.mark.filterwarnings("ignore:Negative variance values detected")
+@pytest.mark.parametrize("noise", ["known", "fitted", "per-output"])
 def test_curve_bo_marginals_are_botorchs_posterior(curvature, noise):
     """The shared-kernel closed form gives BoTorch's posterior at every candidate and output."""
     import torch
@@ -137,7 +142,7 @@ def test_curve_bo_marginals_are_botorchs_posterior(curvature, noise):
     # the taps' and the errors' lengthscales: one fit serves both unless the noise is known
     lengthscales = opt.lengthscales()
     assert lengthscales.shape == (2,) and np.all(lengthscales > 0)
-    assert (lengthscales[0] == lengthscales[1]) == (noise == "fitted")
+    assert (lengthscales[0] == lengthscales[1]) == (noise != "known")
 
 
 def test_pooling_the_first_tap_keeps_every_mean_and_removes_its_noise():
@@ -179,3 +184,53 @@ def test_leader_challenger_sends_every_other_trial_to_the_recommendation(curvatu
     leader = opt.ask()
     # the recommendation's focal point, its episode run to the cap
     assert leader[0, 0] == 0.6 and leader[0, 1] == opt.recommend()[1]
+
+
+def test_curve_bo_by_default_finds_the_ridge_from_24_episodes(curvature):
+    """The default (per-output noise, leader-challenger, pooled first tap; results.md 4.1.9)."""
+    bounds = Bounds(*curvature.param_bounds)
+    opt = make_optimiser("curve-bo", bounds, rng=0, n_init=6, candidates=41)
+    optimise(curvature, opt, trials=24, seed=5)
+    assert int(opt.curves.taps.sum()) == 278  # the leader's episodes are long ones here
+    rec = opt.recommend()
+    # below the step where the second tap's MAP probability falls short (0.38-0.40 here)
+    np.testing.assert_allclose(rec, [0.37, -17.0], atol=1e-9)
+    value = curvature.evaluate(rec[None], np.random.default_rng(1), 4000).mean()
+    assert value == pytest.approx(-0.2196, abs=5e-4)  # the optimum: -0.2132
+    # one fit serves every c; the recommendations for other c come from it
+    model = opt.fit()
+    assert opt.fit(c=0.001) is model
+    assert opt.recommend(c=1.0)[0] < 0.25  # a tap costs as much as an error: decide early
+
+
+def test_per_output_fit_maximises_each_outputs_marginal_likelihood():
+    """Each output's signal variance is the exact maximiser of GPyTorch's marginal likelihood."""
+    import torch
+    from gpytorch.mlls import ExactMarginalLogLikelihood
+
+    from activetouch.search.curve_bo import per_output_model
+
+    rng = np.random.default_rng(2)
+    x = torch.as_tensor(rng.random((40, 1)))
+    f = np.sin(8 * x[:, 0].numpy())
+    y = np.stack([f + 0.05 * rng.standard_normal(40), f + rng.standard_normal(40)], axis=1)
+    model = per_output_model(x, y)
+    noise = model.likelihood.noise.detach().reshape(-1).numpy()
+    assert noise[0] < 0.05 < 0.5 < noise[1]  # standardised units: each output its own noise
+
+    def loglik(scale: float) -> np.ndarray:
+        model.train()
+        with torch.no_grad():
+            outputscale = model.covar_module.outputscale.clone()
+            noise = model.likelihood.noise.clone()
+            model.covar_module.outputscale = outputscale * scale
+            model.likelihood.noise = noise * scale
+            mll = ExactMarginalLogLikelihood(model.likelihood, model)
+            value = mll(model(*model.train_inputs), model.train_targets).numpy()
+            model.covar_module.outputscale, model.likelihood.noise = outputscale, noise
+        model.eval()
+        return value
+
+    best = loglik(1.0)
+    for scale in (0.8, 1.25):  # the whole covariance scaled: the profile's closed-form optimum
+        assert np.all(loglik(scale) < best)
