@@ -32,22 +32,7 @@ import math
 import numba
 import numpy as np
 
-from activetouch.tasks.kernels.focal import _leaf
-
-
-@numba.njit(cache=True, nogil=True)
-def _pairwise(a, plan, stack):  # pragma: no cover - compiled
-    """numpy's ``a.sum()`` of a contiguous 1-D array (``plan = pairwise_plan(a.size)``)."""
-    top = 0
-    for op in range(plan.shape[0]):
-        start, n = plan[op, 0], plan[op, 1]
-        if n == 0:
-            top -= 1
-            stack[top - 1] = stack[top - 1] + stack[top]
-        else:
-            stack[top] = _leaf(a, start, n)
-            top += 1
-    return stack[0]
+from activetouch.tasks.kernels.focal import pairwise_sum
 
 
 @numba.njit(cache=True, nogil=True)
@@ -62,6 +47,26 @@ def _near_tie(a, slack):  # pragma: no cover - compiled
         if a[i] >= top - slack:
             count += 1
     return count > 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _normalise(p, s, where, what, tot):  # pragma: no cover - compiled
+    """Slot ``s``'s marginals divided by its belief's total ``tot``; the total to keep.
+
+    Where ``tot`` fell below 1e-20 the belief ``p[s]`` is divided by it too,
+    and its total is then 1.
+    """
+    inverse = 1.0 / tot
+    for g in range(where.size):
+        where[g] *= inverse
+    for j in range(what.size):
+        what[j] *= inverse
+    if tot < 1e-20:
+        for f in range(p.shape[1]):
+            for j in range(p.shape[2]):
+                p[s, f, j] *= inverse
+        return 1.0
+    return tot
 
 
 @numba.njit(cache=True, nogil=True)
@@ -91,22 +96,12 @@ def update_contour_beliefs(
     tie_where, tie_what : ndarray of bool, shape (m,)
         Filled with whether each marginal's top is within ``slack`` of another entry.
     """
-    m, n_where, n_what = p.shape
+    m = p.shape[0]
     stack = np.empty(plan.shape[0])
     for s in range(m):
         w = what[s]
         tot = _update_slot(p, s, table, taps[s], offset[s], plan, stack, where[s], w)
-        inverse = 1.0 / tot
-        for g in range(n_where):
-            where[s, g] *= inverse
-        for j in range(n_what):
-            w[j] *= inverse
-        if tot < 1e-20:
-            for f in range(n_where):
-                for j in range(n_what):
-                    p[s, f, j] *= inverse
-            tot = 1.0
-        total[s] = tot
+        total[s] = _normalise(p, s, where[s], w, tot)
         tie_where[s] = _near_tie(where[s], slack)
         tie_what[s] = _near_tie(w, slack)
 
@@ -231,7 +226,7 @@ def _update_slot(p, s, table, t, o, plan, stack, where, w):  # pragma: no cover 
             acc += v
             j += 1
         where[g] = acc
-    return _pairwise(where, plan, stack)
+    return pairwise_sum(where, plan, stack)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -327,17 +322,7 @@ def contour_step(
         tap = order[starts[group] + pick]
         # the belief
         tot = _update_slot(p, s, table, tap, offset[s], plan, stack, where, what)
-        inverse = 1.0 / tot
-        for g in range(n_where):
-            where[g] *= inverse
-        for j in range(n_what):
-            what[j] *= inverse
-        if tot < 1e-20:
-            for f in range(n_where):
-                for j in range(n_what):
-                    p[s, f, j] *= inverse
-            tot = 1.0
-        total[s] = tot
+        total[s] = _normalise(p, s, where, what, tot)
         tie_where, tie_what = _near_tie(where, slack), _near_tie(what, slack)
         # the follower's decision (ContourFollower.decide)
         slots_i[s, 1] += 1

@@ -95,13 +95,11 @@ def _leaf(b, start, n):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _product_sum(belief, row, plan, stack):  # pragma: no cover - compiled
-    """``belief *= row``, returning numpy's pairwise sum of the products (:func:`pairwise_plan`).
+def pairwise_sum(a, plan, stack):  # pragma: no cover - compiled
+    """numpy's ``a.sum()`` of a contiguous 1-D array (``plan = pairwise_plan(a.size)``).
 
     ``stack`` is scratch space for the partial sums (one per plan row).
     """
-    for c in range(belief.size):
-        belief[c] = belief[c] * row[c]
     top = 0
     for op in range(plan.shape[0]):
         start, n = plan[op, 0], plan[op, 1]
@@ -109,9 +107,17 @@ def _product_sum(belief, row, plan, stack):  # pragma: no cover - compiled
             top -= 1
             stack[top - 1] = stack[top - 1] + stack[top]
         else:
-            stack[top] = _leaf(belief, start, n)
+            stack[top] = _leaf(a, start, n)
             top += 1
     return stack[0]
+
+
+@numba.njit(cache=True, nogil=True)
+def _product_sum(belief, row, plan, stack):  # pragma: no cover - compiled
+    """``belief *= row``, returning numpy's pairwise sum of the products (:func:`pairwise_sum`)."""
+    for c in range(belief.size):
+        belief[c] = belief[c] * row[c]
+    return pairwise_sum(belief, plan, stack)
 
 
 @numba.njit(cache=True, nogil=True)
