@@ -118,6 +118,11 @@ class ContourPolicy:
         return (self.iterations + 1) * self.max_corrections
 
 
+def _outcome_arrays(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Zeroed ``(taps, active length, tracking error, unsure)`` of ``n`` episodes."""
+    return np.zeros(n, dtype=np.intp), np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool)
+
+
 class ContourEngine:
     """Many contour-following episodes at once: a histogram filter on a contour world.
 
@@ -260,8 +265,9 @@ class ContourEngine:
         else:
             fast = _ProbabilityBeliefs if reference else _CompiledBeliefs
             beliefs = fast(self.probabilities, min(self.slots, n))
-        if isinstance(beliefs, _CompiledBeliefs) and self._compiled_world() is not None:
-            taps, active, track, unsure = self._compiled_episodes(thr, off, policy, u)
+        world = self._compiled_world() if isinstance(beliefs, _CompiledBeliefs) else None
+        if world is not None:
+            taps, active, track, unsure = self._compiled_episodes(world, thr, off, policy, u)
         else:
             taps, active, track, unsure = self._episodes(beliefs, thr, off, policy, u)
         if unsure.any():
@@ -291,23 +297,24 @@ class ContourEngine:
         ):
             if any(getattr(cls, name) is not getattr(base, name) for name in names):
                 return None
-        positions, group_of, n_groups, sizes, starts, order = world.replay.lookup_tables()
         return (
             np.array([world.radius, world.edge_position]),
             np.ascontiguousarray(world.replay.classes, dtype=float),
             bool(world._neighbours_suffice),
-            np.ascontiguousarray(positions, dtype=float),
-            np.ascontiguousarray(group_of, dtype=np.intp),
-            int(n_groups),
-            np.ascontiguousarray(sizes, dtype=np.intp),
-            np.ascontiguousarray(starts, dtype=np.intp),
-            np.ascontiguousarray(order, dtype=np.intp),
+            *world.replay.lookup_tables(),
         )
 
     def _compiled_episodes(
-        self, thr: np.ndarray, off: np.ndarray, policy: ContourPolicy, u: np.ndarray
+        self,
+        world: tuple[Any, ...],
+        thr: np.ndarray,
+        off: np.ndarray,
+        policy: ContourPolicy,
+        u: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`_episodes` with the fast arithmetic, every step but NumPy's trigonometry compiled.
+
+        ``world`` is :meth:`_compiled_world`'s tuple.
 
         Per step, over the slots still running: ``cos`` and ``sin`` of the
         moves (NumPy), the moves (:func:`~activetouch.tasks.kernels.contour.move_slots`),
@@ -321,13 +328,9 @@ class ContourEngine:
         from activetouch.tasks.kernels.focal import pairwise_plan
 
         n = thr.size
-        taps = np.zeros(n, dtype=np.intp)
-        active, track = np.zeros(n), np.zeros(n)
-        unsure = np.zeros(n, dtype=bool)
+        taps, active, track, unsure = _outcome_arrays(n)
         if n == 0:
             return taps, active, track, unsure
-        world = self._compiled_world()
-        assert world is not None
         table = np.ascontiguousarray(self.probabilities)
         u = np.ascontiguousarray(u, dtype=float)
         start = np.ascontiguousarray(self.world.start_positions(u[:, :2]), dtype=float)
@@ -380,9 +383,7 @@ class ContourEngine:
         shift; a finished episode's slot takes the next one.
         """
         n = thr.size
-        taps = np.zeros(n, dtype=np.intp)
-        active, track = np.zeros(n), np.zeros(n)
-        unsure = np.zeros(n, dtype=bool)
+        taps, active, track, unsure = _outcome_arrays(n)
         if n == 0:
             return taps, active, track, unsure
         world, focal, step = self.world, policy.focal_point, policy.step

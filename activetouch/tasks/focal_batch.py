@@ -238,15 +238,9 @@ def _run_compiled(world, lik, where, thr, foc, k, x0, u, max_steps, record=False
     shape = (n, max_steps) if record else (0, 0)
     seen_p = np.full(shape, np.nan)
     seen_k = np.full(shape, -1, dtype=np.intp)
-    positions, group_of, n_groups, sizes, starts, order = world.lookup_tables()
     run_focal_episodes(
         np.ascontiguousarray(lik.reshape(lik.shape[0], -1)),
-        np.ascontiguousarray(positions, dtype=float),
-        np.ascontiguousarray(group_of, dtype=np.intp),
-        int(n_groups),
-        np.ascontiguousarray(sizes, dtype=np.intp),
-        np.ascontiguousarray(starts, dtype=np.intp),
-        np.ascontiguousarray(order, dtype=np.intp),
+        *world.lookup_tables(),
         pairwise_plan(lik.shape[1] * lik.shape[2]),
         np.ascontiguousarray(where.values, dtype=float),
         float(where.spacing),

@@ -184,6 +184,9 @@ class ReplayWorld(World):
     ) -> tuple[np.ndarray, np.ndarray, int, np.ndarray, np.ndarray, np.ndarray]:
         """The arrays :meth:`lookup` reads, for compiled engines that do its look-up per tap.
 
+        Every array is C-contiguous, float64 or intp as below, so it can go to a
+        compiled kernel as it is.
+
         Returns
         -------
         positions : ndarray, shape (p,)
@@ -198,12 +201,12 @@ class ReplayWorld(World):
             Recorded tap indices sorted by (class, group, position).
         """
         return (
-            self.positions,
-            self._group_of,
-            self._n_groups,
-            self._sizes,
-            self._starts,
-            self._order,
+            np.ascontiguousarray(self.positions, dtype=float),
+            np.ascontiguousarray(self._group_of, dtype=np.intp),
+            int(self._n_groups),
+            np.ascontiguousarray(self._sizes, dtype=np.intp),
+            np.ascontiguousarray(self._starts, dtype=np.intp),
+            np.ascontiguousarray(self._order, dtype=np.intp),
         )
 
     def nearest(self, x: ArrayLike) -> np.ndarray:

@@ -233,7 +233,10 @@ def test_the_compiled_loop_gives_the_python_loops_episodes(short, monkeypatch, n
     beliefs = contour_batch._CompiledBeliefs(engine.probabilities, 8)
     old = engine._episodes(beliefs, thr, off, policy, draws.uniforms)
     for f, got, want in zip(
-        FIELDS, engine._compiled_episodes(thr, off, policy, draws.uniforms), old, strict=True
+        FIELDS,
+        engine._compiled_episodes(engine._compiled_world(), thr, off, policy, draws.uniforms),
+        old,
+        strict=True,
     ):
         np.testing.assert_array_equal(got, want, err_msg=f)
     assert 0 < new.rerun.sum() < 40
