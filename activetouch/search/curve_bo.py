@@ -540,11 +540,7 @@ def _shared_model(x: Any, y: np.ndarray, target: np.ndarray, known_noise: bool) 
             model.covar_module.base_kernel.raw_lengthscale[:] = (
                 single.covar_module.base_kernel.raw_lengthscale
             )
-            # a constant column is known exactly: no posterior spread
-            transform = model.outcome_transform
-            constant = (yt.std(dim=0) < 1e-8).reshape(transform.stdvs.shape)
-            transform.stdvs[constant] = 0.0
-            transform._stdvs_sq[constant] = 0.0
+            _pin_constant_outputs(model, yt)
         else:
             model.covar_module.raw_lengthscale[:] = single.covar_module.raw_lengthscale
             model.likelihood.noise_covar.raw_noise[:] = single.likelihood.noise_covar.raw_noise
@@ -621,7 +617,7 @@ def per_output_model(x: Any, y: np.ndarray) -> SingleTaskGP:
         outcome_transform=Standardize(m=k),
     )  # fmt: skip
     z = model.train_targets.detach().numpy().reshape(k, n).T  # (n, k), standardised
-    constant = yt.std(dim=0).numpy() < 1e-8
+    constant = _constant_outputs(yt).numpy()
     sq = torch.cdist(x, x).pow(2).numpy()
     ratios = PER_OUTPUT_RATIOS
     best: tuple[float, float, np.ndarray, np.ndarray] | None = None
@@ -645,12 +641,22 @@ def per_output_model(x: Any, y: np.ndarray) -> SingleTaskGP:
         model.covar_module.outputscale = torch.as_tensor(s2)
         model.likelihood.noise = torch.as_tensor(noise)[:, None]
         model.mean_module.raw_constant.zero_()
-        transform = model.outcome_transform
-        fixed = torch.as_tensor(constant).reshape(transform.stdvs.shape)
-        transform.stdvs[fixed] = 0.0
-        transform._stdvs_sq[fixed] = 0.0
+        _pin_constant_outputs(model, yt)
     model.eval()
     return model
+
+
+def _constant_outputs(y: Any) -> Any:
+    """Which columns of ``y`` (a tensor, (n, k)) are constant over the episodes, (k,)."""
+    return y.std(dim=0) < 1e-8
+
+
+def _pin_constant_outputs(model: SingleTaskGP, y: Any) -> None:
+    """A constant column of ``y`` is known exactly: its output gets no posterior spread."""
+    transform = model.outcome_transform
+    constant = _constant_outputs(y).reshape(transform.stdvs.shape)
+    transform.stdvs[constant] = 0.0
+    transform._stdvs_sq[constant] = 0.0
 
 
 def _per_output_marginals(model: SingleTaskGP, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
