@@ -32,7 +32,7 @@ import math
 import numba
 import numpy as np
 
-from activetouch.tasks.kernels.focal import pairwise_sum
+from activetouch.tasks.kernels.focal import _argmax, _nearest, _searchsorted, pairwise_sum
 
 
 @numba.njit(cache=True, nogil=True)
@@ -128,34 +128,6 @@ def np_mod(a, b):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _argmax(a):  # pragma: no cover - compiled
-    """``np.argmax`` of a 1-D float array: the first largest entry (the first NaN if any)."""
-    best, k = a[0], 0
-    if best != best:
-        return 0
-    for i in range(1, a.size):
-        v = a[i]
-        if v != v:
-            return i
-        if v > best:
-            best, k = v, i
-    return k
-
-
-@numba.njit(cache=True, nogil=True)
-def _searchsorted(a, x):  # pragma: no cover - compiled
-    """``np.searchsorted(a, x)`` (side "left") for sorted ``a`` and a number ``x``."""
-    lo, hi = 0, a.size
-    while lo < hi:
-        mid = (lo + hi) >> 1
-        if a[mid] < x:
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo
-
-
-@numba.njit(cache=True, nogil=True)
 def _circular_distance(c, a):  # pragma: no cover - compiled
     """``|((c - a + 180) mod 360) - 180|``, in NumPy's order of operations."""
     return abs(np_mod(c - a + 180.0, 360.0) - 180.0)
@@ -180,17 +152,6 @@ def _nearest_class(classes, neighbours, a):  # pragma: no cover - compiled
     if d_above < d_below:
         return above
     return min(below, above)
-
-
-@numba.njit(cache=True, nogil=True)
-def _nearest_position(p, x):  # pragma: no cover - compiled
-    """:meth:`ReplayWorld.nearest` of one position."""
-    if p.size == 1:
-        return 0
-    j = min(max(_searchsorted(p, x), 1), p.size - 1)
-    if abs(x - p[j - 1]) <= abs(p[j] - x):
-        return j - 1
-    return j
 
 
 @numba.njit(cache=True, nogil=True)
@@ -316,7 +277,7 @@ def contour_step(
         a = np_mod(polar[s] * _DEGREES + 90.0, 360.0)
         r = hyp[s] - radius + edge
         k = _nearest_class(classes, neighbours, a)
-        group = k * n_groups + group_of[_nearest_position(positions, r)]
+        group = k * n_groups + group_of[_nearest(positions, r)]
         count = sizes[group]
         pick = min(int(u[e, 2 + slots_i[s, 1]] * count), count - 1)
         tap = order[starts[group] + pick]

@@ -136,19 +136,25 @@ def _argmax(a):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
+def _searchsorted(a, x):  # pragma: no cover - compiled
+    """``np.searchsorted(a, x)`` (side "left") for sorted ``a`` and a number ``x``."""
+    lo, hi = 0, a.size
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if a[mid] < x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@numba.njit(cache=True, nogil=True)
 def _nearest(positions, x):  # pragma: no cover - compiled
     """``ReplayWorld.nearest`` of one position: searchsorted, clipped, the nearer neighbour."""
     p = positions.size
     if p == 1:
         return 0
-    lo, hi = 0, p  # searchsorted(side="left"): the first index with positions[j] >= x
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if positions[mid] < x:
-            lo = mid + 1
-        else:
-            hi = mid
-    j = min(max(lo, 1), p - 1)
+    j = min(max(_searchsorted(positions, x), 1), p - 1)
     return j - 1 if abs(x - positions[j - 1]) <= abs(positions[j] - x) else j
 
 
