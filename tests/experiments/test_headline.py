@@ -50,7 +50,10 @@ def test_bo_ucb_with_100_trials_gives_the_documented_result(tmp_path):
 @pytest.mark.timeout(7200)
 @pytest.mark.xfail(
     strict=True,
-    reason="not met (docs/results.md 4.1.7, 4.1.8): on untuned seeds curve-bo's mean is 33% short",
+    reason=(
+        "not met (docs/results.md 4.1.9, 4.1.10): on these seeds curve-bo's mean is -0.302; "
+        "an oracle at a best focal point meets the criterion in only 55-90% of 10-run sets"
+    ),
 )
 def test_curve_bo_meets_the_criterion_of_issue_16(tmp_path):
     """curve-bo's default, 10 runs of 100 single episodes at c = 0.1 (docs/results.md 4.1.9).
