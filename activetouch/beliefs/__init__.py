@@ -1,6 +1,8 @@
-"""Belief representations and the agent-state summary (numpy only).
+"""Belief representations and the agent-state summary.
 
-- :class:`GridBelief`: a log-space histogram over a factored grid.
+- :class:`GridBelief`: a log-space histogram over a factored grid (two-axis
+  grids through the compiled kernels of :mod:`activetouch.beliefs.kernels`,
+  NumPy's results bit for bit).
 - :class:`AgentState`: the ``<x_MAP, P(x_MAP)>`` summary policies see.
 - :class:`StateSpace` of :class:`DiscreteVariable` and :class:`ContinuousVariable`.
 - :class:`ParticleBelief`: weighted particles over a mixed discrete/continuous state.

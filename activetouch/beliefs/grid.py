@@ -6,11 +6,15 @@ import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from activetouch.beliefs.agent_state import AgentState
+
+if TYPE_CHECKING:
+    from activetouch.beliefs.kernels import GridKernel
 
 
 @dataclass(frozen=True)
@@ -82,6 +86,15 @@ def _other_axes(ndim: int) -> tuple[tuple[int, ...], ...]:
     return tuple(tuple(j for j in range(ndim) if j != i) for i in range(ndim))
 
 
+def _kernel(shape: tuple[int, ...]) -> GridKernel | None:
+    """The compiled kernel of a two-axis ``shape`` (None: NumPy); numba is loaded here."""
+    if len(shape) != 2 or min(shape) < 2:
+        return None
+    from activetouch.beliefs.kernels import grid_kernel
+
+    return grid_kernel(shape)
+
+
 def _amax(a: np.ndarray) -> float:
     """``a.max()`` (NaN if any is NaN), without ndarray.max's Python wrapper."""
     return np.maximum.reduce(a, axis=None)
@@ -126,6 +139,12 @@ class GridBelief:
     (1.0, 0.5)
     """
 
+    compiled = True
+    """Whether beliefs made from now on use the compiled kernels of
+    :mod:`activetouch.beliefs.kernels` for two-axis grids (the same results
+    bit for bit, where the kernels' check passes; ``False``: NumPy, the
+    reference)."""
+
     def __init__(self, axes: Sequence[GridAxis], log_prob: ArrayLike | None = None) -> None:
         axes = tuple(axes)
         if not axes:
@@ -137,6 +156,7 @@ class GridBelief:
         self._names = tuple(names)
         self.shape = tuple(len(a) for a in axes)
         self._others = _other_axes(len(axes))
+        self._kernel = _kernel(self.shape) if GridBelief.compiled else None
         # the largest log probability once normalised (None: not known), which summary() reuses
         self._max: float | None = None
         # a uniform prior's log probability of one cell: the prior, and what a shift fills in
@@ -183,7 +203,7 @@ class GridBelief:
         """An independent copy."""
         out = GridBelief.__new__(GridBelief)
         out._axes, out._names, out.shape = self._axes, self._names, self.shape
-        out._others = self._others
+        out._others, out._kernel = self._others, self._kernel
         out._log = self._log.copy()
         out._max, out._fill = self._max, self._fill
         return out
@@ -237,9 +257,15 @@ class GridBelief:
         joint MAP), because the decision rule of section 2.4 thresholds the
         marginal posterior of the "what" variable.
         """
+        top = _amax(self._log) if self._max is None else self._max
+        if self._kernel is not None:
+            k0, p0, k1, p1 = self._kernel.marginal_maps(self._log, top)
+            (a0, a1), (n0, n1) = self._axes, self._names
+            return AgentState.of_checked(
+                {n0: float(a0.values[k0]), n1: float(a1.values[k1])}, {n0: p0, n1: p1}, step
+            )
         est, prob = {}, {}
         # every marginal from one exp(log - max), the array marginal() computes for each
-        top = _amax(self._log) if self._max is None else self._max
         e = np.exp(self._log - top)
         for axis, name, others in zip(self._axes, self._names, self._others, strict=True):
             p = np.add.reduce(e, axis=others) if others else e  # = e.sum(axis=others)
@@ -269,8 +295,14 @@ class GridBelief:
                     f"log-likelihood has shape {ll.shape}; expected {self.shape} "
                     f"(axes {list(self._names)}) or ({self.size},)"
                 )
-        new = self._log + ll
-        top = _amax(new)
+        if self._kernel is not None:
+            if not ll.flags.c_contiguous:
+                ll = np.ascontiguousarray(ll)
+            new = np.empty(self.shape)
+            top = self._kernel.add_max(self._log, ll, new)
+        else:
+            new = self._log + ll
+            top = _amax(new)
         # the belief holds no NaN or +inf, so a finite maximum means the likelihood holds
         # neither (np.max propagates NaN): one pass checks the input in the usual case
         if not math.isfinite(top):
@@ -342,10 +374,14 @@ class GridBelief:
     def _normalise(self, top: float | None = None) -> None:
         if top is None:
             top = _amax(self._log)
-        z = _logsumexp(self._log, top)
+        if self._kernel is not None:
+            z = self._kernel.normalise(self._log, top)  # subtracts z itself where it is finite
+        else:
+            z = _logsumexp(self._log, top)
         if not math.isfinite(z):
             raise ValueError("belief has no finite mass; every cell is impossible")
-        self._log -= z
+        if self._kernel is None:
+            self._log -= z
         # rounding is monotone, so the largest of the (log - z) is (largest log) - z exactly
         self._max = top - z
 

@@ -324,8 +324,8 @@ class ContourEngine:
         operations in the same order as :meth:`_episodes` with
         :class:`_CompiledBeliefs`, so the same episodes bit for bit.
         """
+        from activetouch.beliefs.kernels import pairwise_plan
         from activetouch.tasks.kernels import contour as kernel
-        from activetouch.tasks.kernels.focal import pairwise_plan
 
         n = thr.size
         taps, active, track, unsure = _outcome_arrays(n)
@@ -633,7 +633,7 @@ class _CompiledBeliefs(_ProbabilityBeliefs):
     """
 
     def __init__(self, table: np.ndarray, slots: int) -> None:
-        from activetouch.tasks.kernels.focal import pairwise_plan
+        from activetouch.beliefs.kernels import pairwise_plan
 
         super().__init__(table, slots)
         self.table = np.ascontiguousarray(table)

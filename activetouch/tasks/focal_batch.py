@@ -230,7 +230,8 @@ class FocalEngine:
 
 def _run_compiled(world, lik, where, thr, foc, k, x0, u, max_steps, record=False):
     """The episodes one at a time in the compiled kernel; :func:`_run_streamed`'s results."""
-    from activetouch.tasks.kernels.focal import pairwise_plan, run_focal_episodes
+    from activetouch.beliefs.kernels import pairwise_plan
+    from activetouch.tasks.kernels.focal import run_focal_episodes
 
     n = thr.size
     taps = np.zeros(n, dtype=np.intp)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -29,6 +31,8 @@ def check_thetas(
     array([[  0.5, -20. ]])
     """
     lo, hi = bounds
+    if type(thetas) is np.ndarray and thetas.shape == lo.shape and thetas.dtype == np.float64:
+        return _check_one(thetas, lo, hi, names)
     t = np.asarray(thetas, dtype=float)
     t = t.reshape(1, -1) if t.ndim == 1 else np.atleast_2d(t)
     # the reductions without ndarray.all/any's Python wrappers: a policy is built per episode
@@ -44,3 +48,22 @@ def check_thetas(
         )
     # np.clip's values (max, then min), without its per-call checks
     return np.minimum(np.maximum(t, lo), hi)
+
+
+def _check_one(
+    theta: np.ndarray, lo: np.ndarray, hi: np.ndarray, names: tuple[str, ...]
+) -> np.ndarray:
+    """:func:`check_thetas` of one ``(d,)`` float64 vector in plain Python (a policy per episode).
+
+    The same comparisons and the same clipped values: ``max`` and ``min``
+    return what ``np.maximum`` and ``np.minimum`` return for finite numbers.
+    """
+    values, lows, highs = theta.tolist(), lo.tolist(), hi.tolist()
+    if not all(map(math.isfinite, values)):
+        return check_thetas(theta.reshape(1, -1), (lo, hi), names)  # raises, with its message
+    out = []
+    for v, low, high in zip(values, lows, highs, strict=True):
+        if v < low - 1e-9 or v > high + 1e-9:
+            return check_thetas(theta.reshape(1, -1), (lo, hi), names)  # raises
+        out.append(min(max(v, low), high))
+    return np.array([out])

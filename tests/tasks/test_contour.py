@@ -125,8 +125,8 @@ def test_the_compiled_kernel_gives_the_numpy_paths_episodes(short, monkeypatch, 
 
 def test_the_kernels_update_and_marginals(short):
     """The product is numpy's bit for bit; the marginals are the normalised sums to 1e-14."""
+    from activetouch.beliefs.kernels import pairwise_plan
     from activetouch.tasks.kernels.contour import update_contour_beliefs
-    from activetouch.tasks.kernels.focal import pairwise_plan
 
     table = short.engine.probabilities
     m, (n_where, n_what) = 40, table.shape[1:]

@@ -128,7 +128,8 @@ def test_ties_break_alike(ties, seed):
 )
 def test_the_kernels_sum_is_numpys(m, n_where, n_what, seed):
     """The normalising sum the kernel computes is ``sum(axis=(1, 2))``'s, bit for bit."""
-    from activetouch.tasks.kernels.focal import _product_sum, pairwise_plan
+    from activetouch.beliefs.kernels import pairwise_plan
+    from activetouch.tasks.kernels.focal import _product_sum
 
     rng = np.random.default_rng(seed)
     belief = rng.random((m, n_where, n_what)) ** rng.uniform(1.0, 30.0)

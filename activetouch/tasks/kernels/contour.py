@@ -32,7 +32,8 @@ import math
 import numba
 import numpy as np
 
-from activetouch.tasks.kernels.focal import _argmax, _nearest, _searchsorted, pairwise_sum
+from activetouch.beliefs.kernels import _argmax, pairwise_sum
+from activetouch.tasks.kernels.focal import _nearest, _searchsorted
 
 
 @numba.njit(cache=True, nogil=True)
@@ -88,7 +89,7 @@ def update_contour_beliefs(
     offset : ndarray of intp, shape (m,)
         Each slot's cyclic offset.
     plan : ndarray of intp
-        :func:`~activetouch.tasks.kernels.focal.pairwise_plan` of ``n_where``.
+        :func:`~activetouch.beliefs.kernels.pairwise_plan` of ``n_where``.
     where, what : ndarray, shape (m, n_where) and (m, n_what)
         Filled with the normalised marginals, "where" in grid order.
     total : ndarray, shape (m,)

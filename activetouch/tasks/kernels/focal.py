@@ -10,7 +10,7 @@ a decision or is returned is computed in numpy's order of operations:
 
 - the normalising sum ``belief.sum(axis=(1, 2))`` over a C-contiguous belief
   is numpy's pairwise summation of the 500 cells in storage order
-  (:func:`pairwise_plan`);
+  (:func:`~activetouch.beliefs.kernels.pairwise_plan`);
 - the "what" marginal ``belief.sum(axis=1)`` adds the "where" rows one after
   another, and the "where" marginal ``belief.sum(axis=2)`` adds a row's
   cells left to right (numpy's reduction loops for those axes);
@@ -29,87 +29,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-
-def pairwise_plan(n: int) -> np.ndarray:
-    """numpy's pairwise summation of ``n`` doubles as a postfix program for the kernel.
-
-    numpy's ``pairwise_sum`` adds fewer than 8 terms in turn, up to 128 in
-    eight interleaved partial sums, and splits more in two at a multiple of
-    8 below the half, adding the halves' sums. The program lists that
-    recursion's leaves and additions in order: a row ``(start, length)``
-    with ``length > 0`` sums a leaf block, ``(0, 0)`` adds the two sums last
-    computed.
-
-    Examples
-    --------
-    >>> pairwise_plan(300).tolist()
-    [[0, 72], [72, 72], [0, 0], [144, 72], [216, 84], [0, 0], [0, 0]]
-    """
-    program: list[tuple[int, int]] = []
-
-    def visit(start: int, size: int) -> None:
-        if size <= 128:
-            program.append((start, size))
-            return
-        half = size // 2
-        half -= half % 8
-        visit(start, half)
-        visit(start + half, size - half)
-        program.append((0, 0))
-
-    visit(0, int(n))
-    return np.array(program, dtype=np.intp).reshape(-1, 2)
-
-
-@numba.njit(cache=True, nogil=True)
-def _leaf(b, start, n):  # pragma: no cover - compiled
-    """numpy's ``pairwise_sum`` of ``b[start:start + n]``, ``n <= 128``: its leaf case."""
-    if n < 8:
-        total = -0.0
-        for i in range(start, start + n):
-            total += b[i]
-        return total
-    r0 = b[start]
-    r1 = b[start + 1]
-    r2 = b[start + 2]
-    r3 = b[start + 3]
-    r4 = b[start + 4]
-    r5 = b[start + 5]
-    r6 = b[start + 6]
-    r7 = b[start + 7]
-    blocks = n // 8
-    for t in range(1, blocks):
-        i = start + 8 * t
-        r0 += b[i]
-        r1 += b[i + 1]
-        r2 += b[i + 2]
-        r3 += b[i + 3]
-        r4 += b[i + 4]
-        r5 += b[i + 5]
-        r6 += b[i + 6]
-        r7 += b[i + 7]
-    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    for i in range(start + 8 * blocks, start + n):
-        total += b[i]
-    return total
-
-
-@numba.njit(cache=True, nogil=True)
-def pairwise_sum(a, plan, stack):  # pragma: no cover - compiled
-    """numpy's ``a.sum()`` of a contiguous 1-D array (``plan = pairwise_plan(a.size)``).
-
-    ``stack`` is scratch space for the partial sums (one per plan row).
-    """
-    top = 0
-    for op in range(plan.shape[0]):
-        start, n = plan[op, 0], plan[op, 1]
-        if n == 0:
-            top -= 1
-            stack[top - 1] = stack[top - 1] + stack[top]
-        else:
-            stack[top] = _leaf(a, start, n)
-            top += 1
-    return stack[0]
+# numpy's summation order and argmax, shared with the grid belief's kernels
+from activetouch.beliefs.kernels import _argmax, pairwise_sum
 
 
 @numba.njit(cache=True, nogil=True)
@@ -118,21 +39,6 @@ def _product_sum(belief, row, plan, stack):  # pragma: no cover - compiled
     for c in range(belief.size):
         belief[c] = belief[c] * row[c]
     return pairwise_sum(belief, plan, stack)
-
-
-@numba.njit(cache=True, nogil=True)
-def _argmax(a):  # pragma: no cover - compiled
-    """``numpy.argmax`` of a 1-D array: the first maximum, or the first NaN."""
-    best, top = 0, a[0]
-    if top != top:
-        return 0
-    for i in range(1, a.size):
-        v = a[i]
-        if v > top:
-            best, top = i, v
-        elif v != v:
-            return i
-    return best
 
 
 @numba.njit(cache=True, nogil=True)
@@ -259,7 +165,7 @@ def run_focal_episodes(
     positions, group_of, n_groups, sizes, starts, order
         :meth:`ReplayWorld.lookup_tables` of the replay world.
     plan : ndarray of intp, shape (ops, 2)
-        :func:`pairwise_plan` of ``n_where * n_what`` cells.
+        :func:`~activetouch.beliefs.kernels.pairwise_plan` of ``n_where * n_what`` cells.
     centres : ndarray, shape (n_where,)
         The "where" cell centres, mm; ``spacing`` their spacing, mm.
     thresholds, focal_points, classes, x0 : ndarray, shape (n,)
