@@ -215,6 +215,10 @@ class GridKernel:
         self.plan_rows = pairwise_plan(shape[0])
         self.plan_columns = pairwise_plan(shape[1])
 
+    def __reduce__(self) -> tuple[object, tuple[tuple[int, int]]]:
+        # unpickled in another process (a Dask worker, perhaps another CPU): checked there
+        return grid_kernel, (self.shape,)
+
     def add_max(self, log: np.ndarray, ll: np.ndarray, out: np.ndarray) -> float:
         """``out[:] = log + ll`` (C-contiguous, the kernel's shape); their maximum (NaN if any)."""
         return add_max(log, ll, out)

@@ -1,5 +1,7 @@
 """The compiled two-axis grid belief against its NumPy path: the same bits."""
 
+import pickle
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -81,3 +83,11 @@ def test_bad_likelihoods_fail_as_on_numpys_path():
     for b in _pair((10, 4)):
         with pytest.raises(ValueError, match="zero likelihood"):
             b.update(np.full((10, 4), -np.inf))
+
+
+def test_a_pickled_belief_checks_its_kernel_where_it_is_unpickled():
+    compiled, _ = _pair((30, 4))
+    compiled.update(np.random.default_rng(0).normal(size=(30, 4)))
+    copy = pickle.loads(pickle.dumps(compiled))
+    assert copy._kernel is grid_kernel((30, 4))  # made (and checked) by grid_kernel here
+    _same(copy, compiled)
