@@ -149,6 +149,7 @@ def section_4_1(rep: Reproduction) -> None:
             bf.mean,
             fig / f"4.2-curvature-surface-c{c:g}.png",
             mark=bf.theta,
+            optimum_value=bf.value,
             title=f"curvature, c = {c:g}: mean of {bf.samples} episodes",
         )
     plots.noise_levels(
@@ -267,6 +268,7 @@ def section_4_2(rep: Reproduction) -> None:
             bf.mean,
             fig / f"4.13-orientation-surface-c{c:g}.png",
             mark=bf.theta,
+            optimum_value=bf.value,
             names=("threshold", "focal point (mm)"),
             title=f"orientation, c = {c:g}: mean of {bf.samples} episodes",
         )
@@ -345,6 +347,7 @@ def section_4_3(rep: Reproduction) -> None:
         bf.mean,
         fig / "4.22-contour-surface.png",
         mark=bf.theta,
+        optimum_value=bf.value,
         names=("threshold", "offset (deg)"),
         title="contour: mean return",
     )
