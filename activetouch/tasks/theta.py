@@ -55,8 +55,9 @@ def _check_one(
 ) -> np.ndarray:
     """:func:`check_thetas` of one ``(d,)`` float64 vector in plain Python (a policy per episode).
 
-    The same comparisons and the same clipped values: ``max`` and ``min``
-    return what ``np.maximum`` and ``np.minimum`` return for finite numbers.
+    The same comparisons and the same clipped values: for finite numbers
+    ``np.maximum(v, low)`` is ``v if v > low else low`` (of two equal
+    numbers, -0.0 and 0.0, it returns the second), and ``np.minimum`` alike.
     """
     values, lows, highs = theta.tolist(), lo.tolist(), hi.tolist()
     if not all(map(math.isfinite, values)):
@@ -65,5 +66,6 @@ def _check_one(
     for v, low, high in zip(values, lows, highs, strict=True):
         if v < low - 1e-9 or v > high + 1e-9:
             return check_thetas(theta.reshape(1, -1), (lo, hi), names)  # raises
-        out.append(min(max(v, low), high))
+        v = v if v > low else low
+        out.append(v if v < high else high)
     return np.array([out])
