@@ -110,6 +110,14 @@ def _logsumexp(a: np.ndarray, m: float | None = None) -> float:
     return float(m + np.log(np.add.reduce(np.exp(a - m), axis=None)))
 
 
+def _marginal_map(e: np.ndarray, others: tuple[int, ...]) -> tuple[int, float]:
+    """MAP index and probability of the marginal of ``e`` (``exp(log - max)``) over ``others``."""
+    p = np.add.reduce(e, axis=others) if others else e  # = e.sum(axis=others)
+    p = p / np.add.reduce(p, axis=None)
+    k = int(p.argmax())
+    return k, float(p[k])
+
+
 class GridBelief:
     """A normalised probability distribution over a factored grid, in log space.
 
@@ -268,10 +276,8 @@ class GridBelief:
         # every marginal from one exp(log - max), the array marginal() computes for each
         e = np.exp(self._log - top)
         for axis, name, others in zip(self._axes, self._names, self._others, strict=True):
-            p = np.add.reduce(e, axis=others) if others else e  # = e.sum(axis=others)
-            p = p / np.add.reduce(p, axis=None)
-            k = int(p.argmax())
-            est[name], prob[name] = float(axis.values[k]), float(p[k])
+            k, prob[name] = _marginal_map(e, others)
+            est[name] = float(axis.values[k])
         return AgentState.of_checked(est, prob, step)
 
     # -- operations --------------------------------------------------------

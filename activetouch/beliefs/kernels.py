@@ -233,7 +233,9 @@ class GridKernel:
 
 
 def _numpy_matches(kernel: GridKernel) -> bool:
-    """Whether ``kernel`` gives NumPy's bits on a random belief of its shape (and -inf cells)."""
+    """Whether ``kernel`` gives the bits of ``GridBelief``'s NumPy code on a random belief."""
+    from activetouch.beliefs.grid import _amax, _logsumexp, _marginal_map
+
     rng = np.random.default_rng(0)
     shape = kernel.shape
     log = rng.normal(0.0, 3.0, shape)
@@ -242,21 +244,15 @@ def _numpy_matches(kernel: GridKernel) -> bool:
     new = np.empty(shape)
     top = kernel.add_max(log, ll, new)
     expected = log + ll
-    if not (np.array_equal(new, expected) and top == np.maximum.reduce(expected, axis=None)):
+    if not (np.array_equal(new, expected) and top == _amax(expected)):
         return False
-    reference = expected - (top + np.log(np.add.reduce(np.exp(expected - top), axis=None)))
     z = kernel.normalise(new, top)
-    if not (math.isfinite(z) and np.array_equal(new, reference)):
+    if not (math.isfinite(z) and np.array_equal(new, expected - _logsumexp(expected, top))):
         return False
     top = top - z
     e = np.exp(new - top)
-    got = kernel.marginal_maps(new, top)
-    for k, p, axis in ((got[0], got[1], (1,)), (got[2], got[3], (0,))):
-        m = np.add.reduce(e, axis=axis)
-        m = m / np.add.reduce(m, axis=None)
-        if k != int(m.argmax()) or p != m[k]:
-            return False
-    return True
+    k0, p0, k1, p1 = kernel.marginal_maps(new, top)
+    return (k0, p0) == _marginal_map(e, (1,)) and (k1, p1) == _marginal_map(e, (0,))
 
 
 @functools.cache
