@@ -20,11 +20,12 @@ dissertation's other covariance, the non-stationary neural-network kernel,
 whose sigmoids suit a plateau next to a step), and one about the
 acquisition (BoTorch's noisy expected improvement, one of the criteria for
 noisy objectives of Picheny et al. 2013). Every variant reports the taps its
-100 episodes used; the last four are not BO-UCB but the optimiser of threshold
+100 episodes used; the last five are not BO-UCB but the optimiser of threshold
 curves (``curve-bo``, :class:`~activetouch.search.curve_bo.ThresholdCurveBO`)
-in its default configuration (docs/results.md 4.1.9) and in three others
-measured in docs/results.md 4.1.7 and 4.1.8 (``--only curve-bo`` runs the
-four); they also report the returns of their
+in its default configuration (docs/results.md 4.1.11), without its
+lengthscale floor (the default of 4.1.9) and in three others measured in
+docs/results.md 4.1.7 and 4.1.8 (``--only curve-bo`` runs the five); they
+also report the returns of their
 recommendations for c = 1, 0.01, 0.001 from the same runs. For curve-bo the
 lengthscales column holds the taps' and the errors' GPs' (equal unless
 ``noise="known"``).
@@ -114,8 +115,10 @@ VARIANTS = {
         "acquisition": BoTorchAcquisition(noisy_expected_improvement, name="qLogNEI"),
         "optimiser": OptimizeAcqf(),
     },
-    "curve-bo (the default: per-output noise, leader-challenger design, pooled first tap; 4.1.9)": {
-        "curves": {}
+    "curve-bo (the default: per-output noise with a lengthscale floor of 0.1, leader-challenger "
+    "design, pooled first tap; 4.1.11)": {"curves": {}},
+    "curve-bo without the lengthscale floor (the default of 4.1.9)": {
+        "curves": {"min_lengthscale": 0.02}
     },
     "curve-bo as first built (fitted noise, UCB design; 4.1.7)": {
         "curves": {"noise": "fitted", "design": "ucb", "pool_first_tap": False}

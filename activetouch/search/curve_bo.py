@@ -121,6 +121,14 @@ class ThresholdCurveBO(Optimiser):
         ``"policies"``: the caution's lower bound is maximised over every
         (point, threshold) pair; ``"points"``: each point's threshold is
         its mean's maximiser, and only points are compared by the bound.
+    min_lengthscale : float
+        The shortest lengthscale (unit box) the ``"per-output"`` fit may
+        choose. Without a floor the marginal likelihood often picks the
+        shortest it is offered: the GPs then interpolate single episodes,
+        whose taps are heavy-tailed, and a point two lucky episodes visited
+        can outscore the ridge (docs/results.md 4.1.11). The default, 0.1
+        of the box, is 4 mm for ActiveFocal's focal point, against a ridge
+        about 10 mm wide.
 
     Examples
     --------
@@ -151,6 +159,7 @@ class ThresholdCurveBO(Optimiser):
         design: str = "leader-challenger",
         pool_first_tap: bool = True,
         caution_over: str = "policies",
+        min_lengthscale: float = 0.1,
     ) -> None:
         super().__init__(bounds, rng)
         self.threshold_index = check_int(threshold_index, "threshold_index", 0)
@@ -186,6 +195,12 @@ class ThresholdCurveBO(Optimiser):
         if caution_over not in CAUTION_OVER:
             raise ValueError(f"caution_over must be one of {CAUTION_OVER}, got {caution_over!r}")
         self.caution_over = caution_over
+        self.min_lengthscale = check_positive(min_lengthscale, "min_lengthscale")
+        if self.min_lengthscale >= PER_OUTPUT_MAX_LENGTHSCALE:
+            raise ValueError(
+                f"min_lengthscale must be below {PER_OUTPUT_MAX_LENGTHSCALE} (unit box), "
+                f"got {min_lengthscale}"
+            )
         self.options = {
             "threshold_index": self.threshold_index,
             "cost": self.cost,
@@ -200,6 +215,7 @@ class ThresholdCurveBO(Optimiser):
             "design": self.design,
             "pool_first_tap": self.pool_first_tap,
             "caution_over": self.caution_over,
+            "min_lengthscale": self.min_lengthscale,
         }
         grid = np.arange(low, self.cap + 1e-9, self.resolution)
         self.thresholds = np.unique(np.round(np.minimum(grid, self.cap), 9))
@@ -335,7 +351,7 @@ class ThresholdCurveBO(Optimiser):
             warnings.simplefilter("ignore", InputDataWarning)
             torch.manual_seed(self.n_observations)
             if self.noise == "per-output":
-                model: Model = per_output_model(x, np.hstack([taps, error]))
+                model: Model = per_output_model(x, np.hstack([taps, error]), self.min_lengthscale)
             elif self.noise == "known":
                 model = ModelListGP(
                     _shared_model(x, taps, taps[:, best], known_noise=False),
@@ -549,21 +565,24 @@ def _shared_model(x: Any, y: np.ndarray, target: np.ndarray, known_noise: bool) 
     return model
 
 
-#: Lengthscales (unit box) and noise-to-signal variance ratios :func:`per_output_model` tries.
-PER_OUTPUT_LENGTHSCALES = np.geomspace(0.02, 2.0, 25)
+#: The longest lengthscale (unit box) :func:`per_output_model` tries, and how many it tries.
+PER_OUTPUT_MAX_LENGTHSCALE = 2.0
+PER_OUTPUT_N_LENGTHSCALES = 25
+#: Noise-to-signal variance ratios :func:`per_output_model` tries.
 PER_OUTPUT_RATIOS = np.geomspace(1e-3, 1e3, 61)
 #: The smallest noise variance it sets (standardised units; BoTorch's inferred-noise floor is 1e-4).
 _NOISE_FLOOR = 1.5e-4
 
 
-def per_output_model(x: Any, y: np.ndarray) -> SingleTaskGP:
+def per_output_model(x: Any, y: np.ndarray, min_lengthscale: float = 0.02) -> SingleTaskGP:
     """A GP of every column of ``y`` (n, k): one lengthscale, per-column signal and noise variance.
 
     Each column is standardised (BoTorch's ``Standardize``) and gets an RBF
     kernel of its own signal variance ``s2`` and a noise variance ``r * s2``;
     the lengthscale is shared. The hyperparameters maximise the sum over the
-    columns of each one's exact log marginal likelihood: for every
-    lengthscale of :data:`PER_OUTPUT_LENGTHSCALES`, one eigendecomposition
+    columns of each one's exact log marginal likelihood: for every one of
+    :data:`PER_OUTPUT_N_LENGTHSCALES` lengthscales, log-spaced from
+    ``min_lengthscale`` to :data:`PER_OUTPUT_MAX_LENGTHSCALE`, one eigendecomposition
     ``R = U diag(lam) U'`` of the correlation matrix gives every column's
     likelihood at every ratio of :data:`PER_OUTPUT_RATIOS` in closed form,
     ``s2`` at its maximum ``mean((U' z)**2 / (lam + r))`` (no priors). A
@@ -579,6 +598,8 @@ def per_output_model(x: Any, y: np.ndarray) -> SingleTaskGP:
         Inputs in the unit box (float64).
     y : ndarray, shape (n, k)
         Outcomes, one column per output.
+    min_lengthscale : float
+        The shortest lengthscale tried (unit box).
 
     Returns
     -------
@@ -621,7 +642,10 @@ def per_output_model(x: Any, y: np.ndarray) -> SingleTaskGP:
     sq = torch.cdist(x, x).pow(2).numpy()
     ratios = PER_OUTPUT_RATIOS
     best: tuple[float, float, np.ndarray, np.ndarray] | None = None
-    for lengthscale in PER_OUTPUT_LENGTHSCALES:
+    lengthscales = np.geomspace(
+        min_lengthscale, PER_OUTPUT_MAX_LENGTHSCALE, PER_OUTPUT_N_LENGTHSCALES
+    )
+    for lengthscale in lengthscales:
         lam, u = np.linalg.eigh(np.exp(-0.5 * sq / lengthscale**2))
         denom = np.clip(lam, 0.0, None)[:, None] + ratios[None, :]  # (n, r)
         s2 = ((u.T @ z) ** 2).T @ (1.0 / denom) / n  # (k, r): each column's best signal variance

@@ -168,11 +168,36 @@ def test_pooling_the_first_tap_keeps_every_mean_and_removes_its_noise():
 
 @pytest.mark.parametrize(
     ("option", "value"),
-    [("noise", "poisson"), ("design", "thompson"), ("caution_over", "thresholds")],
+    [
+        ("noise", "poisson"),
+        ("design", "thompson"),
+        ("caution_over", "thresholds"),
+        ("min_lengthscale", 0.0),
+        ("min_lengthscale", 2.0),
+    ],
 )
 def test_curve_bo_refuses_an_unknown_choice(option, value):
     with pytest.raises(ValueError, match=option):
         make_optimiser("curve-bo", Bounds([0.01, -40.0], [0.999, 0.0]), **{option: value})
+
+
+def test_per_output_fit_keeps_to_its_lengthscale_floor():
+    """Data that favour a tiny lengthscale (white noise) get the floor, and only the floor."""
+    import torch
+
+    from activetouch.search.curve_bo import per_output_model
+
+    rng = np.random.default_rng(3)
+    x = torch.as_tensor(rng.random((60, 1)))
+    y = rng.standard_normal((60, 2))
+    y[:, 1] += np.sin(20 * x[:, 0].numpy()) * 5  # a wiggle of lengthscale about 0.05
+
+    def lengthscale(floor: float) -> float:
+        model = per_output_model(x, y, min_lengthscale=floor)
+        return float(model.covar_module.base_kernel.lengthscale.detach().reshape(-1)[0])
+
+    assert lengthscale(0.02) < 0.1
+    assert lengthscale(0.1) == pytest.approx(0.1)
 
 
 def test_leader_challenger_sends_every_other_trial_to_the_recommendation(curvature):
@@ -187,16 +212,18 @@ def test_leader_challenger_sends_every_other_trial_to_the_recommendation(curvatu
 
 
 def test_curve_bo_by_default_finds_the_ridge_from_24_episodes(curvature):
-    """The default (per-output noise, leader-challenger, pooled first tap; results.md 4.1.9)."""
+    """The default (per-output noise with a lengthscale floor, leader-challenger, pooled tap 1)."""
     bounds = Bounds(*curvature.param_bounds)
     opt = make_optimiser("curve-bo", bounds, rng=0, n_init=6, candidates=41)
     optimise(curvature, opt, trials=24, seed=5)
-    assert int(opt.curves.taps.sum()) == 278  # the leader's episodes are long ones here
+    assert int(opt.curves.taps.sum()) == 188
+    np.testing.assert_allclose(opt.lengthscales(), 0.1, rtol=1e-6)  # held at the floor
     rec = opt.recommend()
-    # below the step where the second tap's MAP probability falls short (0.38-0.40 here)
-    np.testing.assert_allclose(rec, [0.37, -17.0], atol=1e-9)
+    # on the ridge (-24 to -16 mm), but at the step where the second tap's MAP probability
+    # falls short (0.38 at -20 mm): 24 episodes place that step only loosely (results.md 4.1.11)
+    np.testing.assert_allclose(rec, [0.38, -20.0], atol=1e-9)
     value = curvature.evaluate(rec[None], np.random.default_rng(1), 4000).mean()
-    assert value == pytest.approx(-0.2196, abs=5e-4)  # the optimum: -0.2132
+    assert value == pytest.approx(-0.2618, abs=5e-4)  # the optimum: -0.2132
     # one fit serves every c; the recommendations for other c come from it
     model = opt.fit()
     assert opt.fit(c=0.001) is model
