@@ -20,12 +20,11 @@ dissertation's other covariance, the non-stationary neural-network kernel,
 whose sigmoids suit a plateau next to a step), and one about the
 acquisition (BoTorch's noisy expected improvement, one of the criteria for
 noisy objectives of Picheny et al. 2013). Every variant reports the taps its
-100 episodes used; the last five are not BO-UCB but the optimiser of threshold
+100 episodes used; the last six are not BO-UCB but the optimiser of threshold
 curves (``curve-bo``, :class:`~activetouch.search.curve_bo.ThresholdCurveBO`)
-in its default configuration (docs/results.md 4.1.11), without its
-lengthscale floor (the default of 4.1.9) and in three others measured in
-docs/results.md 4.1.7 and 4.1.8 (``--only curve-bo`` runs the five); they
-also report the returns of their
+in its default configuration (docs/results.md 4.1.12), in the defaults of
+4.1.11 and 4.1.9 and in three others measured in docs/results.md 4.1.7 and
+4.1.8 (``--only curve-bo`` runs the six); they also report the returns of their
 recommendations for c = 1, 0.01, 0.001 from the same runs. For curve-bo the
 lengthscales column holds the taps' and the errors' GPs' (equal unless
 ``noise="known"``).
@@ -115,10 +114,13 @@ VARIANTS = {
         "acquisition": BoTorchAcquisition(noisy_expected_improvement, name="qLogNEI"),
         "optimiser": OptimizeAcqf(),
     },
-    "curve-bo (the default: per-output noise with a lengthscale floor of 0.1, leader-challenger "
-    "design, pooled first tap; 4.1.11)": {"curves": {}},
-    "curve-bo without the lengthscale floor (the default of 4.1.9)": {
-        "curves": {"min_lengthscale": 0.02}
+    "curve-bo (the default: per-output heteroscedastic noise with a lengthscale floor of 0.1, "
+    "leader-challenger design, pooled first tap; 4.1.12)": {"curves": {}},
+    "curve-bo with one noise level per output (the default of 4.1.11)": {
+        "curves": {"heteroscedastic": False}
+    },
+    "curve-bo with one noise level per output and no lengthscale floor (the default of 4.1.9)": {
+        "curves": {"heteroscedastic": False, "min_lengthscale": 0.02}
     },
     "curve-bo as first built (fitted noise, UCB design; 4.1.7)": {
         "curves": {"noise": "fitted", "design": "ucb", "pool_first_tap": False}

@@ -129,6 +129,13 @@ class ThresholdCurveBO(Optimiser):
         can outscore the ridge (docs/results.md 4.1.11). The default, 0.1
         of the box, is 4 mm for ActiveFocal's focal point, against a ridge
         about 10 mm wide.
+    heteroscedastic : bool
+        With ``noise="per-output"``, fit twice: the second fit gives each
+        episode a noise variance in proportion to the squared residuals of
+        the first, smoothed over the box (:func:`_episode_noise_weights`).
+        Far from the ridge an episode's return is two to six times as noisy
+        as on it, and one noise level for the whole box trusts the few
+        episodes there too much (docs/results.md 4.1.12).
 
     Examples
     --------
@@ -160,6 +167,7 @@ class ThresholdCurveBO(Optimiser):
         pool_first_tap: bool = True,
         caution_over: str = "policies",
         min_lengthscale: float = 0.1,
+        heteroscedastic: bool = True,
     ) -> None:
         super().__init__(bounds, rng)
         self.threshold_index = check_int(threshold_index, "threshold_index", 0)
@@ -201,6 +209,7 @@ class ThresholdCurveBO(Optimiser):
                 f"min_lengthscale must be below {PER_OUTPUT_MAX_LENGTHSCALE} (unit box), "
                 f"got {min_lengthscale}"
             )
+        self.heteroscedastic = bool(heteroscedastic)
         self.options = {
             "threshold_index": self.threshold_index,
             "cost": self.cost,
@@ -216,6 +225,7 @@ class ThresholdCurveBO(Optimiser):
             "pool_first_tap": self.pool_first_tap,
             "caution_over": self.caution_over,
             "min_lengthscale": self.min_lengthscale,
+            "heteroscedastic": self.heteroscedastic,
         }
         grid = np.arange(low, self.cap + 1e-9, self.resolution)
         self.thresholds = np.unique(np.round(np.minimum(grid, self.cap), 9))
@@ -351,7 +361,11 @@ class ThresholdCurveBO(Optimiser):
             warnings.simplefilter("ignore", InputDataWarning)
             torch.manual_seed(self.n_observations)
             if self.noise == "per-output":
-                model: Model = per_output_model(x, np.hstack([taps, error]), self.min_lengthscale)
+                y = np.hstack([taps, error])
+                model: Model = per_output_model(x, y, self.min_lengthscale)
+                if self.heteroscedastic:
+                    weights = _episode_noise_weights(model, self._unit_others(), y)
+                    model = per_output_model(x, y, self.min_lengthscale, weights)
             elif self.noise == "known":
                 model = ModelListGP(
                     _shared_model(x, taps, taps[:, best], known_noise=False),
@@ -574,7 +588,9 @@ PER_OUTPUT_RATIOS = np.geomspace(1e-3, 1e3, 61)
 _NOISE_FLOOR = 1.5e-4
 
 
-def per_output_model(x: Any, y: np.ndarray, min_lengthscale: float = 0.02) -> SingleTaskGP:
+def per_output_model(
+    x: Any, y: np.ndarray, min_lengthscale: float = 0.02, weights: np.ndarray | None = None
+) -> SingleTaskGP:
     """A GP of every column of ``y`` (n, k): one lengthscale, per-column signal and noise variance.
 
     Each column is standardised (BoTorch's ``Standardize``) and gets an RBF
@@ -592,6 +608,12 @@ def per_output_model(x: Any, y: np.ndarray, min_lengthscale: float = 0.02) -> Si
     cost a few milliseconds instead of a batched fit of each. A constant
     column is known exactly (no posterior spread).
 
+    With ``weights`` ``w`` the noise differs between episodes, in the same
+    proportion for every column: episode ``i``'s noise variance is
+    ``r * s2 * w[i]``. The same closed form holds with ``R`` replaced by
+    ``W^-1/2 R W^-1/2`` and ``z`` by ``W^-1/2 z`` (``W = diag(w)``), and the
+    model's likelihood is then a ``FixedNoiseGaussianLikelihood``.
+
     Parameters
     ----------
     x : torch.Tensor, shape (n, d)
@@ -600,6 +622,8 @@ def per_output_model(x: Any, y: np.ndarray, min_lengthscale: float = 0.02) -> Si
         Outcomes, one column per output.
     min_lengthscale : float
         The shortest lengthscale tried (unit box).
+    weights : ndarray, shape (n,), optional
+        Each episode's relative noise variance (positive); ``None``: equal.
 
     Returns
     -------
@@ -623,21 +647,30 @@ def per_output_model(x: Any, y: np.ndarray, min_lengthscale: float = 0.02) -> Si
     from botorch.models.utils.gpytorch_modules import MIN_INFERRED_NOISE_LEVEL
     from gpytorch.constraints import GreaterThan
     from gpytorch.kernels import RBFKernel, ScaleKernel
-    from gpytorch.likelihoods import GaussianLikelihood
+    from gpytorch.likelihoods import FixedNoiseGaussianLikelihood, GaussianLikelihood
 
     yt = torch.as_tensor(y, dtype=torch.float64)
     n, k = yt.shape
     batch = torch.Size([k])
+    w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
+    if w.shape != (n,) or not np.all(np.isfinite(w) & (w > 0)):
+        raise ValueError(f"weights must be {n} positive numbers, one per episode")
     # no priors: the hyperparameters maximise the marginal likelihood itself
-    likelihood = GaussianLikelihood(
-        batch_shape=batch, noise_constraint=GreaterThan(MIN_INFERRED_NOISE_LEVEL)
-    )
+    likelihood: GaussianLikelihood | FixedNoiseGaussianLikelihood
+    if weights is None:
+        likelihood = GaussianLikelihood(
+            batch_shape=batch, noise_constraint=GreaterThan(MIN_INFERRED_NOISE_LEVEL)
+        )
+    else:
+        likelihood = FixedNoiseGaussianLikelihood(torch.ones(k, n, dtype=torch.float64))
     model = SingleTaskGP(
         x, yt, likelihood=likelihood,
         covar_module=ScaleKernel(RBFKernel(batch_shape=batch), batch_shape=batch),
         outcome_transform=Standardize(m=k),
     )  # fmt: skip
-    z = model.train_targets.detach().numpy().reshape(k, n).T  # (n, k), standardised
+    root = 1.0 / np.sqrt(w)
+    # (n, k), standardised and divided by each episode's noise scale
+    z = model.train_targets.detach().numpy().reshape(k, n).T * root[:, None]
     constant = _constant_outputs(yt).numpy()
     sq = torch.cdist(x, x).pow(2).numpy()
     ratios = PER_OUTPUT_RATIOS
@@ -646,7 +679,7 @@ def per_output_model(x: Any, y: np.ndarray, min_lengthscale: float = 0.02) -> Si
         min_lengthscale, PER_OUTPUT_MAX_LENGTHSCALE, PER_OUTPUT_N_LENGTHSCALES
     )
     for lengthscale in lengthscales:
-        lam, u = np.linalg.eigh(np.exp(-0.5 * sq / lengthscale**2))
+        lam, u = np.linalg.eigh(np.exp(-0.5 * sq / lengthscale**2) * np.outer(root, root))
         denom = np.clip(lam, 0.0, None)[:, None] + ratios[None, :]  # (n, r)
         s2 = ((u.T @ z) ** 2).T @ (1.0 / denom) / n  # (k, r): each column's best signal variance
         with np.errstate(divide="ignore"):
@@ -663,7 +696,9 @@ def per_output_model(x: Any, y: np.ndarray, min_lengthscale: float = 0.02) -> Si
     with torch.no_grad():
         model.covar_module.base_kernel.lengthscale = torch.full((k, 1, 1), lengthscale)
         model.covar_module.outputscale = torch.as_tensor(s2)
-        model.likelihood.noise = torch.as_tensor(noise)[:, None]
+        model.likelihood.noise = torch.as_tensor(
+            noise[:, None] * (w[None, :] if weights is not None else 1.0)
+        )
         model.mean_module.raw_constant.zero_()
         _pin_constant_outputs(model, yt)
     model.eval()
@@ -688,7 +723,8 @@ def _per_output_marginals(model: SingleTaskGP, points: np.ndarray) -> tuple[np.n
 
     The outputs share the correlation matrix ``R = U diag(lam) U'``, so
     ``(s2 R + noise I)^-1 = U diag(1 / (s2 lam + noise)) U'`` for every
-    output from one eigendecomposition.
+    output from one eigendecomposition. With per-episode noise ``b w[i]``
+    (``weights``, the same for every output) ``R`` becomes ``W^-1/2 R W^-1/2``.
     """
     import torch
 
@@ -697,18 +733,56 @@ def _per_output_marginals(model: SingleTaskGP, points: np.ndarray) -> tuple[np.n
         covar = model.covar_module
         s2 = covar.outputscale.reshape(1, -1)
         lengthscale = covar.base_kernel.lengthscale.reshape(-1)[0]
-        noise = model.likelihood.noise.reshape(1, -1)
+        k = s2.shape[1]
+        noise = model.likelihood.noise.reshape(k, -1)  # (k, 1), or (k, n) with weights
+        base = noise[:, 0].reshape(1, -1)
+        root = (
+            (noise[0, 0] / noise[0]).sqrt().expand(x.shape[0])
+        )  # W^-1/2: the same for every output
         xs = x / lengthscale
-        lam, u = torch.linalg.eigh(torch.exp(-0.5 * torch.cdist(xs, xs).pow(2)))
+        correlation = torch.exp(-0.5 * torch.cdist(xs, xs).pow(2))
+        lam, u = torch.linalg.eigh(correlation * torch.outer(root, root))
         at = torch.as_tensor(points, dtype=torch.float64) / lengthscale
-        a = torch.exp(-0.5 * torch.cdist(at, xs).pow(2)) @ u  # (g, n)
-        denom = s2 * lam[:, None] + noise  # (n, k)
-        zt = u.T @ model.train_targets.reshape(s2.shape[1], -1).T  # (n, k)
+        a = (torch.exp(-0.5 * torch.cdist(at, xs).pow(2)) * root) @ u  # (g, n)
+        denom = s2 * lam[:, None] + base  # (n, k)
+        zt = u.T @ (model.train_targets.reshape(k, -1).T * root[:, None])  # (n, k)
         mean = s2 * (a @ (zt / denom))
         var = (s2 - s2.pow(2) * (a.pow(2) @ (1.0 / denom))).clamp_min(0.0)
         transform = model.outcome_transform
         means, stdvs = transform.means.reshape(1, -1), transform.stdvs.reshape(1, -1)
         return (mean * stdvs + means).numpy(), (var * stdvs.pow(2)).numpy()
+
+
+#: The episode noise weights' range: from 1/this to this times their mean.
+_WEIGHT_RANGE = 10.0
+
+
+def _episode_noise_weights(model: SingleTaskGP, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Each episode's relative noise variance, (n,), from the residuals of ``model`` on ``y``.
+
+    An episode's squared residual in each output, in units of that output's
+    fitted noise, averaged over the outputs that are not constant, is
+    smoothed over the box with the model's own RBF kernel (a kernel-weighted
+    mean over the episodes) and scaled to a mean of 1; the weights are kept
+    within a factor :data:`_WEIGHT_RANGE` of it, so that no episode is all
+    but ignored or all but exact. ``x`` are the episodes' inputs in the
+    unit box, (n, d); ``y`` their outcomes, (n, k).
+    """
+    mean, _ = _per_output_marginals(model, x)
+    transform = model.outcome_transform
+    stdvs = transform.stdvs.detach().numpy().reshape(-1)
+    varying = stdvs > 0
+    if not varying.any():
+        return np.ones(x.shape[0])
+    noise = model.likelihood.noise.detach().numpy().reshape(stdvs.size, -1)[:, 0] * stdvs**2
+    residual = ((y - mean)[:, varying] ** 2 / noise[varying]).mean(axis=1)
+    lengthscale = float(model.covar_module.base_kernel.lengthscale.detach().reshape(-1)[0])
+    d2 = ((x[:, None, :] - x[None, :, :]) ** 2).sum(axis=-1)
+    kernel = np.exp(-0.5 * d2 / lengthscale**2)
+    smooth = kernel @ residual / kernel.sum(axis=1)
+    if not smooth.mean() > 0:
+        return np.ones(x.shape[0])
+    return np.clip(smooth / smooth.mean(), 1.0 / _WEIGHT_RANGE, _WEIGHT_RANGE)
 
 
 def _pooled_first_tap(

@@ -200,6 +200,40 @@ def test_per_output_fit_keeps_to_its_lengthscale_floor():
     assert lengthscale(0.1) == pytest.approx(0.1)
 
 
+def test_noisier_episodes_get_larger_noise_weights():
+    """Residuals smoothed over the box: the noisy half's episodes get the larger noise."""
+    import torch
+
+    from activetouch.search.curve_bo import (
+        _episode_noise_weights,
+        _per_output_marginals,
+        per_output_model,
+    )
+
+    rng = np.random.default_rng(4)
+    x = rng.random((80, 1))
+    sd = np.where(x[:, 0] < 0.5, 0.1, 1.0)  # noise variance 100 times larger on the right
+    y = np.sin(4 * x) + sd[:, None] * rng.standard_normal((80, 2))
+    xt = torch.as_tensor(x)
+    w = _episode_noise_weights(per_output_model(xt, y, 0.1), x, y)
+    assert w.shape == (80,) and w.mean() == pytest.approx(1.0, abs=0.2)
+    # smoothed with the fit's lengthscale (0.27 here), so a ramp rather than a step
+    assert np.median(w[x[:, 0] > 0.6]) > 2 * np.median(w[x[:, 0] < 0.4])
+    assert np.corrcoef(x[:, 0], w)[0, 1] > 0.9
+    # the weighted fit trusts the quiet half more: a smaller posterior variance there
+    quiet = np.array([[0.2]])
+    _, var_equal = _per_output_marginals(per_output_model(xt, y, 0.1), quiet)
+    _, var_weighted = _per_output_marginals(per_output_model(xt, y, 0.1, w), quiet)
+    assert np.all(var_weighted < var_equal)
+    # equal weights are the unweighted model
+    mean_ones, var_ones = _per_output_marginals(per_output_model(xt, y, 0.1, np.ones(80)), quiet)
+    mean_none, var_none = _per_output_marginals(per_output_model(xt, y, 0.1), quiet)
+    np.testing.assert_allclose(mean_ones, mean_none, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(var_ones, var_none, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="weights"):
+        per_output_model(xt, y, 0.1, np.zeros(80))
+
+
 def test_leader_challenger_sends_every_other_trial_to_the_recommendation(curvature):
     bounds = Bounds(*curvature.param_bounds)
     opt = make_optimiser(
@@ -212,18 +246,18 @@ def test_leader_challenger_sends_every_other_trial_to_the_recommendation(curvatu
 
 
 def test_curve_bo_by_default_finds_the_ridge_from_24_episodes(curvature):
-    """The default (per-output noise with a lengthscale floor, leader-challenger, pooled tap 1)."""
+    """The default: per-output, heteroscedastic noise above a lengthscale floor (4.1.12)."""
     bounds = Bounds(*curvature.param_bounds)
     opt = make_optimiser("curve-bo", bounds, rng=0, n_init=6, candidates=41)
     optimise(curvature, opt, trials=24, seed=5)
-    assert int(opt.curves.taps.sum()) == 188
-    np.testing.assert_allclose(opt.lengthscales(), 0.1, rtol=1e-6)  # held at the floor
+    assert int(opt.curves.taps.sum()) == 221
+    np.testing.assert_allclose(opt.lengthscales(), 0.1454, atol=1e-4)  # above the floor, 0.1
     rec = opt.recommend()
     # on the ridge (-24 to -16 mm), but at the step where the second tap's MAP probability
-    # falls short (0.38 at -20 mm): 24 episodes place that step only loosely (results.md 4.1.11)
-    np.testing.assert_allclose(rec, [0.38, -20.0], atol=1e-9)
+    # falls short (0.38 at -18 mm): 24 episodes place that step only loosely (results.md 4.1.11)
+    np.testing.assert_allclose(rec, [0.38, -18.0], atol=1e-9)
     value = curvature.evaluate(rec[None], np.random.default_rng(1), 4000).mean()
-    assert value == pytest.approx(-0.2618, abs=5e-4)  # the optimum: -0.2132
+    assert value == pytest.approx(-0.2647, abs=5e-4)  # the optimum: -0.2132
     # one fit serves every c; the recommendations for other c come from it
     model = opt.fit()
     assert opt.fit(c=0.001) is model
