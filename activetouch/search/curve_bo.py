@@ -736,9 +736,8 @@ def _per_output_marginals(model: SingleTaskGP, points: np.ndarray) -> tuple[np.n
         k = s2.shape[1]
         noise = model.likelihood.noise.reshape(k, -1)  # (k, 1), or (k, n) with weights
         base = noise[:, 0].reshape(1, -1)
-        root = (
-            (noise[0, 0] / noise[0]).sqrt().expand(x.shape[0])
-        )  # W^-1/2: the same for every output
+        # W^-1/2, the same for every output (all ones without weights)
+        root = (noise[0, 0] / noise[0]).sqrt().expand(x.shape[0])
         xs = x / lengthscale
         correlation = torch.exp(-0.5 * torch.cdist(xs, xs).pow(2))
         lam, u = torch.linalg.eigh(correlation * torch.outer(root, root))
