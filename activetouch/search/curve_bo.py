@@ -364,7 +364,7 @@ class ThresholdCurveBO(Optimiser):
                 y = np.hstack([taps, error])
                 model: Model = per_output_model(x, y, self.min_lengthscale)
                 if self.heteroscedastic:
-                    weights = _episode_noise_weights(model, self._unit_others(), y)
+                    weights = _episode_noise_weights(model, x.numpy(), y)
                     model = per_output_model(x, y, self.min_lengthscale, weights)
             elif self.noise == "known":
                 model = ModelListGP(
@@ -673,13 +673,14 @@ def per_output_model(
     z = model.train_targets.detach().numpy().reshape(k, n).T * root[:, None]
     constant = _constant_outputs(yt).numpy()
     sq = torch.cdist(x, x).pow(2).numpy()
+    scale = np.outer(root, root)  # W^-1/2 on both sides of every lengthscale's correlation
     ratios = PER_OUTPUT_RATIOS
     best: tuple[float, float, np.ndarray, np.ndarray] | None = None
     lengthscales = np.geomspace(
         min_lengthscale, PER_OUTPUT_MAX_LENGTHSCALE, PER_OUTPUT_N_LENGTHSCALES
     )
     for lengthscale in lengthscales:
-        lam, u = np.linalg.eigh(np.exp(-0.5 * sq / lengthscale**2) * np.outer(root, root))
+        lam, u = np.linalg.eigh(np.exp(-0.5 * sq / lengthscale**2) * scale)
         denom = np.clip(lam, 0.0, None)[:, None] + ratios[None, :]  # (n, r)
         s2 = ((u.T @ z) ** 2).T @ (1.0 / denom) / n  # (k, r): each column's best signal variance
         with np.errstate(divide="ignore"):
