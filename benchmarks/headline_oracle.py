@@ -99,6 +99,21 @@ def stuck(curves: ThresholdCurves) -> tuple[float, np.ndarray]:
     return float(never.mean()), top[never]
 
 
+def set_clauses(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Issue 16's three clauses for each set of 10 runs' returns (``values`` in run order).
+
+    Whether the set's mean is within 10% of the optimum, its worst run within
+    25%, and at least 4 of its runs within 5%; one entry per whole set.
+    """
+    near5, near10, near25 = (OPTIMUM * (1 + f) for f in (0.05, 0.10, 0.25))
+    sets = np.asarray(values)[: len(values) // 10 * 10].reshape(-1, 10)
+    return (
+        sets.mean(axis=1) >= near10,
+        sets.min(axis=1) >= near25,
+        (sets >= near5).sum(axis=1) >= 4,
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -158,10 +173,7 @@ def main() -> None:
         best = int(np.argmax(truth))
         for name, values in picks.items():
             v = np.asarray(values)
-            sets = v.reshape(-1, 10)
-            mean_ok = sets.mean(axis=1) >= near10
-            worst_ok = sets.min(axis=1) >= near25
-            four_ok = (sets >= near5).sum(axis=1) >= 4
+            mean_ok, worst_ok, four_ok = set_clauses(v)
             print(
                 f"| {focal:g} | {THRESHOLDS[best]:.2f}, {truth[best]:.4f} | {name} "
                 f"| {v.mean():.4f} "

@@ -20,11 +20,12 @@ dissertation's other covariance, the non-stationary neural-network kernel,
 whose sigmoids suit a plateau next to a step), and one about the
 acquisition (BoTorch's noisy expected improvement, one of the criteria for
 noisy objectives of Picheny et al. 2013). Every variant reports the taps its
-100 episodes used; the last six are not BO-UCB but the optimiser of threshold
+100 episodes used; the last seven are not BO-UCB but the optimiser of threshold
 curves (``curve-bo``, :class:`~activetouch.search.curve_bo.ThresholdCurveBO`)
-in its default configuration (docs/results.md 4.1.12), in the defaults of
-4.1.11 and 4.1.9 and in three others measured in docs/results.md 4.1.7 and
-4.1.8 (``--only curve-bo`` runs the six); they also report the returns of their
+in its default configuration (docs/results.md 4.1.13), in the defaults of
+4.1.12, 4.1.11 and 4.1.9 and in three others measured in docs/results.md 4.1.7
+and 4.1.8 (``--only curve-bo`` runs the seven; ``headline_step_guard.py`` scores
+the first two exactly); they also report the returns of their
 recommendations for c = 1, 0.01, 0.001 from the same runs. For curve-bo the
 lengthscales column holds the taps' and the errors' GPs' (equal unless
 ``noise="known"``).
@@ -115,21 +116,33 @@ VARIANTS = {
         "optimiser": OptimizeAcqf(),
     },
     "curve-bo (the default: per-output heteroscedastic noise with a lengthscale floor of 0.1, "
-    "leader-challenger design, pooled first tap; 4.1.12)": {"curves": {}},
+    "leader-challenger design, pooled first tap, step guard; 4.1.13)": {"curves": {}},
+    # the earlier defaults and variants, each without the step guard, which they predate
+    "curve-bo without the step guard (the default of 4.1.12)": {"curves": {"step_guard": 0.0}},
     "curve-bo with one noise level per output (the default of 4.1.11)": {
-        "curves": {"heteroscedastic": False}
+        "curves": {"heteroscedastic": False, "step_guard": 0.0}
     },
     "curve-bo with one noise level per output and no lengthscale floor (the default of 4.1.9)": {
-        "curves": {"heteroscedastic": False, "min_lengthscale": 0.02}
+        "curves": {"heteroscedastic": False, "min_lengthscale": 0.02, "step_guard": 0.0}
     },
     "curve-bo as first built (fitted noise, UCB design; 4.1.7)": {
-        "curves": {"noise": "fitted", "design": "ucb", "pool_first_tap": False}
+        "curves": {"noise": "fitted", "design": "ucb", "pool_first_tap": False, "step_guard": 0.0}
     },
     "curve-bo, fitted noise, leader-challenger design, pooled first tap (4.1.8)": {
-        "curves": {"noise": "fitted", "design": "leader-challenger", "pool_first_tap": True}
+        "curves": {
+            "noise": "fitted",
+            "design": "leader-challenger",
+            "pool_first_tap": True,
+            "step_guard": 0.0,
+        }
     },
     "curve-bo, known noise, leader-challenger design (4.1.8)": {
-        "curves": {"noise": "known", "design": "leader-challenger", "pool_first_tap": False}
+        "curves": {
+            "noise": "known",
+            "design": "leader-challenger",
+            "pool_first_tap": False,
+            "step_guard": 0.0,
+        }
     },
 }
 

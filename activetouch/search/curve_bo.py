@@ -136,6 +136,20 @@ class ThresholdCurveBO(Optimiser):
         Far from the ridge an episode's return is two to six times as noisy
         as on it, and one noise level for the whole box trusts the few
         episodes there too much (docs/results.md 4.1.12).
+    step_guard : float
+        The recommendation's threshold is lowered by this much (probability,
+        to the grid) unless the data near the recommended point show the
+        step above it (see ``step_window``); 0 turns the guard off. A few
+        episodes in a hundred never reach some MAP probability and run to
+        the step limit, so the return falls steeply at the threshold where
+        they start, and a hundred episodes miss that step in about two runs
+        of three; just below the step the return rises only slowly with the
+        threshold (docs/results.md 4.1.13).
+    step_window : float
+        The step counts as seen when an episode within the fitted
+        lengthscale of the recommended point (kernel weight above 1/2) ran
+        to the step limit with its highest MAP probability above the
+        recommended threshold and at most this much above it (probability).
 
     Examples
     --------
@@ -168,6 +182,8 @@ class ThresholdCurveBO(Optimiser):
         caution_over: str = "policies",
         min_lengthscale: float = 0.1,
         heteroscedastic: bool = True,
+        step_guard: float = 0.02,
+        step_window: float = 0.05,
     ) -> None:
         super().__init__(bounds, rng)
         self.threshold_index = check_int(threshold_index, "threshold_index", 0)
@@ -210,6 +226,10 @@ class ThresholdCurveBO(Optimiser):
                 f"got {min_lengthscale}"
             )
         self.heteroscedastic = bool(heteroscedastic)
+        self.step_guard = float(step_guard)
+        if not (np.isfinite(self.step_guard) and self.step_guard >= 0):
+            raise ValueError(f"step_guard must be a number >= 0 (probability), got {step_guard}")
+        self.step_window = check_positive(step_window, "step_window")
         self.options = {
             "threshold_index": self.threshold_index,
             "cost": self.cost,
@@ -226,6 +246,8 @@ class ThresholdCurveBO(Optimiser):
             "caution_over": self.caution_over,
             "min_lengthscale": self.min_lengthscale,
             "heteroscedastic": self.heteroscedastic,
+            "step_guard": self.step_guard,
+            "step_window": self.step_window,
         }
         grid = np.arange(low, self.cap + 1e-9, self.resolution)
         self.thresholds = np.unique(np.round(np.minimum(grid, self.cap), 9))
@@ -448,15 +470,38 @@ class ThresholdCurveBO(Optimiser):
             )
 
     def recommend(self, c: float | None = None) -> np.ndarray:
-        """The posterior mean's maximiser of ``-(c T + e)`` (default ``c``: :attr:`cost`)."""
+        """The policy of best ``-(c T + e)`` (default ``c``: :attr:`cost`).
+
+        The posterior mean's maximiser (averaged over ``margin``, less
+        ``caution`` standard deviations), its threshold lowered by
+        ``step_guard`` where the data do not show the step above it.
+        """
         c = self.cost if c is None else check_positive(c, "c")
         if self.n_observations < 2:
             return self._theta(np.full(self.others.size, 0.5), self.cap)
         g, j = self._leader(self.fit(c), c)
+        if self.step_guard and not self._step_seen(g, float(self.thresholds[j]), c):
+            j = max(j - round(self.step_guard / self.resolution), 0)
         return self._theta(self._candidates[g], float(self.thresholds[j]))
 
+    def _step_seen(self, g: int, threshold: float, c: float) -> bool:
+        """Whether an episode near candidate ``g`` stalled above ``threshold``, within the window.
+
+        Stalled: it ran to the step limit without reaching the cap. Near: its
+        kernel weight at the candidate, with the fit's lengthscale, is above
+        1/2.
+        """
+        curves = self.curves
+        assert curves is not None
+        peak = np.where(curves.step > 0, curves.probability, -np.inf).max(axis=1)
+        lengthscale = float(self.lengthscales(c)[0])
+        d2 = ((self._unit_others() - self._candidates[g]) ** 2).sum(axis=1)
+        near = d2 < 2.0 * np.log(2.0) * lengthscale**2
+        above = (peak > threshold) & (peak <= threshold + self.step_window)
+        return bool((curves.forced & near & above).any())
+
     def _leader(self, model: Model, c: float | None = None) -> tuple[int, int]:
-        """The candidate and threshold indices :meth:`recommend` picks with ``model``."""
+        """The best policy's candidate and threshold indices under ``model``, before the guard."""
         mean, sd = self.posterior(self.cost if c is None else c, model)
         width = round(self.margin / self.resolution)
         if width:

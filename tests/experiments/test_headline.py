@@ -51,13 +51,13 @@ def test_bo_ucb_with_100_trials_gives_the_documented_result(tmp_path):
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "not met (docs/results.md 4.1.10, 4.1.12): on these seeds curve-bo's mean is -0.241 and "
-        "its worst run -0.280; an oracle at a best focal point meets the criterion in only "
+        "not met (docs/results.md 4.1.10, 4.1.13): on these seeds curve-bo's mean is -0.2375 and "
+        "its worst run -0.278; an oracle at a best focal point meets the criterion in only "
         "55-90% of 10-run sets"
     ),
 )
 def test_curve_bo_meets_the_criterion_of_issue_16(tmp_path):
-    """curve-bo's default, 10 runs of 100 single episodes at c = 0.1 (docs/results.md 4.1.12).
+    """curve-bo's default, 10 runs of 100 single episodes at c = 0.1 (docs/results.md 4.1.13).
 
     Issue 16's criterion: the mean return of the 10 runs within 10% of the
     brute-force optimum, the worst within 25%, at least 4 of 10 within 5%,
@@ -66,10 +66,11 @@ def test_curve_bo_meets_the_criterion_of_issue_16(tmp_path):
     runs, the recommendations for c = 1, 0.01 and 0.001 beat the mean
     returns of dedicated 36 + 64 BO-UCB runs (table rows 4.1.6-ucb-c*).
     The seeds here (``learn``'s, from seed 0) were not used to design the
-    default (18 December 2026, heteroscedastic with the lengthscale floor:
-    5 of 10 within 5%, mean -0.241, worst -0.280, 761 taps per run; with the
-    floor only: 4 of 10, -0.250, -0.302, 716 taps; with neither: 1 of 10,
-    -0.302, -0.372, 913 taps).
+    default (18 December 2026, heteroscedastic with the lengthscale floor and
+    the step guard: 6 of 10 within 5%, mean -0.2375, worst -0.278, 761 taps
+    per run; without the guard: 5 of 10, -0.241, -0.280; with the floor only:
+    4 of 10, -0.250, -0.302, 716 taps; with neither: 1 of 10, -0.302, -0.372,
+    913 taps).
     """
     spec = TaskSpec("curvature", {"c": 0.1})
     optimum = headline_optimum(spec.task)

@@ -98,7 +98,8 @@ def test_a_family_whose_moves_depend_on_the_threshold_is_refused():
         episode_curves(task, [[0.5, -20.0]], [np.random.default_rng(0)])
 
 
-FIRST_BUILT = {"noise": "fitted", "design": "ucb", "pool_first_tap": False}  # results.md 4.1.7
+# results.md 4.1.7
+FIRST_BUILT = {"noise": "fitted", "design": "ucb", "pool_first_tap": False, "step_guard": 0.0}
 
 
 def test_curve_bo_recommends_for_every_c_from_one_small_run(curvature):
@@ -174,6 +175,8 @@ def test_pooling_the_first_tap_keeps_every_mean_and_removes_its_noise():
         ("caution_over", "thresholds"),
         ("min_lengthscale", 0.0),
         ("min_lengthscale", 2.0),
+        ("step_guard", -0.01),
+        ("step_window", 0.0),
     ],
 )
 def test_curve_bo_refuses_an_unknown_choice(option, value):
@@ -246,22 +249,53 @@ def test_leader_challenger_sends_every_other_trial_to_the_recommendation(curvatu
 
 
 def test_curve_bo_by_default_finds_the_ridge_from_24_episodes(curvature):
-    """The default: per-output, heteroscedastic noise above a lengthscale floor (4.1.12)."""
+    """The default: per-output, heteroscedastic noise above a lengthscale floor, the step guard."""
     bounds = Bounds(*curvature.param_bounds)
     opt = make_optimiser("curve-bo", bounds, rng=0, n_init=6, candidates=41)
     optimise(curvature, opt, trials=24, seed=5)
     assert int(opt.curves.taps.sum()) == 221
     np.testing.assert_allclose(opt.lengthscales(), 0.1454, atol=1e-4)  # above the floor, 0.1
+    # the posterior's pick is on the ridge (-24 to -16 mm) but at the step where a few episodes
+    # never reach the threshold (0.38 at -18 mm); none of the 24 stalled near it, so the guard
+    # lowers the threshold by 0.02 (results.md 4.1.13)
     rec = opt.recommend()
-    # on the ridge (-24 to -16 mm), but at the step where the second tap's MAP probability
-    # falls short (0.38 at -18 mm): 24 episodes place that step only loosely (results.md 4.1.11)
-    np.testing.assert_allclose(rec, [0.38, -18.0], atol=1e-9)
+    np.testing.assert_allclose(rec, [0.36, -18.0], atol=1e-9)
     value = curvature.evaluate(rec[None], np.random.default_rng(1), 4000).mean()
-    assert value == pytest.approx(-0.2647, abs=5e-4)  # the optimum: -0.2132
+    assert value == pytest.approx(-0.2195, abs=5e-4)  # the optimum: -0.2132
+    opt.step_guard = 0.0
+    unguarded = opt.recommend()
+    np.testing.assert_allclose(unguarded, [0.38, -18.0], atol=1e-9)
+    value = curvature.evaluate(unguarded[None], np.random.default_rng(1), 4000).mean()
+    assert value == pytest.approx(-0.2647, abs=5e-4)
     # one fit serves every c; the recommendations for other c come from it
     model = opt.fit()
     assert opt.fit(c=0.001) is model
     assert opt.recommend(c=1.0)[0] < 0.25  # a tap costs as much as an error: decide early
+
+
+def test_curve_bo_sees_the_step_only_in_a_stalled_episode_near_and_just_above(curvature):
+    """The guard's test: an episode within the lengthscale that stalled within the window above."""
+    bounds = Bounds(*curvature.param_bounds)
+    opt = make_optimiser("curve-bo", bounds, rng=0, n_init=6, candidates=41)
+    optimise(curvature, opt, trials=24, seed=5)
+    curves = opt.curves
+    peak = np.where(curves.step > 0, curves.probability, -np.inf).max(axis=1)
+    stalled = np.nonzero(curves.forced)[0]
+    # two of the 24 ran to the step limit: at -7.9 mm (highest MAP probability 0.436) and -36 mm
+    np.testing.assert_allclose(opt.X[stalled, 1], [-7.912, -36.0], atol=1e-3)
+    np.testing.assert_allclose(peak[stalled], [0.4362, 0.4520], atol=1e-4)
+
+    def seen(focal_point: float, threshold: float) -> bool:
+        g = int(np.argmin(np.abs(opt._candidates[:, 0] * 40.0 - 40.0 - focal_point)))
+        return opt._step_seen(g, threshold, opt.cost)
+
+    assert seen(-8.0, 0.40)  # 0.436 lies in (0.40, 0.45]
+    assert seen(-10.0, 0.40)  # 2.1 mm away, within the kernel's half weight (6.8 mm)
+    assert not seen(-8.0, 0.44)  # it stalled below the threshold: the fit has counted it
+    assert not seen(-8.0, 0.38)  # more than the window (0.05) above
+    assert not seen(-18.0, 0.40)  # 10 mm away
+    opt.step_window = 0.06
+    assert seen(-8.0, 0.38)
 
 
 def test_per_output_fit_maximises_each_outputs_marginal_likelihood():
