@@ -1,6 +1,6 @@
 """curve-bo with and without its step guard on the headline problem, scored exactly.
 
-Run by hand, from the project root (about 1.5 min per 50 runs on 2 processes):
+Run by hand, from the project root (about 2 min per 50 runs on 2 processes):
 
     .venv/bin/python benchmarks/headline_step_guard.py --runs 50 --first-seed 4000
 
@@ -41,18 +41,22 @@ from activetouch.experiments import TaskSpec
 from activetouch.search import Bounds
 from activetouch.search.curve_bo import ThresholdCurveBO
 from activetouch.tasks.focal_batch import EpisodeDraws
+from activetouch.tasks.perception import FocalPerceptionTask
 from activetouch.tasks.reward import bayes_risk_return
 
 COSTS = (0.1, 1.0, 0.01, 0.001)
+# each rule's step_guard for recommend (None: the optimiser's default)
 RULES = {"with the step guard (default)": None, "without (step_guard=0)": 0.0}
 
 
-def exact_returns(task, thetas: np.ndarray, c: float) -> np.ndarray:
+def exact_returns(task: FocalPerceptionTask, thetas: np.ndarray, c: float) -> np.ndarray:
     """Expected return of each policy at cost ``c``: the mean over every (class, start), (n,)."""
     return np.array([float(np.mean(exact_episodes(task, theta, c)[0])) for theta in thetas])
 
 
-def exact_episodes(task, theta: np.ndarray, c: float) -> tuple[np.ndarray, np.ndarray]:
+def exact_episodes(
+    task: FocalPerceptionTask, theta: np.ndarray, c: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Return and taps of the policy ``theta`` in every (class, start) episode, (2000,) each."""
     world = task.world
     classes = np.repeat(np.arange(world.classes.size), world.positions.size)
@@ -99,14 +103,11 @@ def one_run(seed: int) -> tuple[dict[str, dict[float, float]], int]:
         curves, returns = task.curves(x, [rng])
         bo.observe(curves)
         bo.tell(x, returns)
-    default = bo.step_guard
     scores: dict[str, dict[float, float]] = {}
     for name, guard in RULES.items():
-        bo.step_guard = default if guard is None else guard
-        thetas = np.array([bo.recommend(c=c) for c in COSTS])
+        thetas = np.array([bo.recommend(c=c, step_guard=guard) for c in COSTS])
         values = [exact_returns(task, t[None], c)[0] for c, t in zip(COSTS, thetas, strict=True)]
         scores[name] = dict(zip(COSTS, map(float, values), strict=True))
-    bo.step_guard = default
     return scores, int(bo.curves.taps.sum())
 
 

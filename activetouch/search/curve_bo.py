@@ -142,14 +142,16 @@ class ThresholdCurveBO(Optimiser):
         step above it (see ``step_window``); 0 turns the guard off. A few
         episodes in a hundred never reach some MAP probability and run to
         the step limit, so the return falls steeply at the threshold where
-        they start, and a hundred episodes miss that step in about two runs
-        of three; just below the step the return rises only slowly with the
-        threshold (docs/results.md 4.1.13).
+        they start, and the fifty or so episodes of a 100-episode run near
+        its recommended point miss that step in about two runs of three;
+        just below the step the return rises only slowly with the threshold
+        (docs/results.md 4.1.13).
     step_window : float
-        The step counts as seen when an episode within the fitted
-        lengthscale of the recommended point (kernel weight above 1/2) ran
-        to the step limit with its highest MAP probability above the
+        The step counts as seen when an episode near the recommended point
+        ran to the step limit with its highest MAP probability above the
         recommended threshold and at most this much above it (probability).
+        Near: a kernel weight above 1/2 with the taps' fitted lengthscale,
+        within 1.18 lengthscales (4.7 mm of focal point at the floor, 0.1).
 
     Examples
     --------
@@ -226,9 +228,7 @@ class ThresholdCurveBO(Optimiser):
                 f"got {min_lengthscale}"
             )
         self.heteroscedastic = bool(heteroscedastic)
-        self.step_guard = float(step_guard)
-        if not (np.isfinite(self.step_guard) and self.step_guard >= 0):
-            raise ValueError(f"step_guard must be a number >= 0 (probability), got {step_guard}")
+        self.step_guard = _checked_guard(step_guard, self.resolution)
         self.step_window = check_positive(step_window, "step_window")
         self.options = {
             "threshold_index": self.threshold_index,
@@ -469,19 +469,23 @@ class ThresholdCurveBO(Optimiser):
                 (var[:, None] * stdvs.pow(2)).numpy(),
             )
 
-    def recommend(self, c: float | None = None) -> np.ndarray:
+    def recommend(self, c: float | None = None, step_guard: float | None = None) -> np.ndarray:
         """The policy of best ``-(c T + e)`` (default ``c``: :attr:`cost`).
 
         The posterior mean's maximiser (averaged over ``margin``, less
         ``caution`` standard deviations), its threshold lowered by
-        ``step_guard`` where the data do not show the step above it.
+        ``step_guard`` (default: the optimiser's; probability, rounded to
+        the grid) where the data do not show the step above it.
         """
         c = self.cost if c is None else check_positive(c, "c")
+        guard = (
+            self.step_guard if step_guard is None else _checked_guard(step_guard, self.resolution)
+        )
         if self.n_observations < 2:
             return self._theta(np.full(self.others.size, 0.5), self.cap)
         g, j = self._leader(self.fit(c), c)
-        if self.step_guard and not self._step_seen(g, float(self.thresholds[j]), c):
-            j = max(j - round(self.step_guard / self.resolution), 0)
+        if guard and not self._step_seen(g, float(self.thresholds[j]), c):
+            j = max(j - round(guard / self.resolution), 0)
         return self._theta(self._candidates[g], float(self.thresholds[j]))
 
     def _step_seen(self, g: int, threshold: float, c: float) -> bool:
@@ -552,7 +556,9 @@ class ThresholdCurveBO(Optimiser):
         """The policies of :meth:`tradeoff` that no other beats on both taps and error.
 
         Sorted by expected taps (increasing, so error decreasing); the
-        recommendation for any cost lies on it.
+        posterior mean's best policy for any cost lies on it (the
+        recommendation's ``margin``, ``caution`` and ``step_guard`` can move
+        it off).
         """
         thetas, taps, error = self.tradeoff(c)
         order = np.lexsort((error, taps))
@@ -560,6 +566,17 @@ class ThresholdCurveBO(Optimiser):
         keep = np.r_[True, best[1:] < best[:-1]]
         front = order[keep]
         return thetas[front], taps[front], error[front]
+
+
+def _checked_guard(step_guard: float, resolution: float) -> float:
+    """``step_guard`` as a float, refused unless 0 or at least half a grid step (probability)."""
+    guard = float(step_guard)
+    if not (np.isfinite(guard) and (guard == 0 or guard >= resolution / 2)):
+        raise ValueError(
+            f"step_guard must be 0 or at least half the threshold grid's resolution "
+            f"({resolution / 2:g}, probability), got {step_guard}"
+        )
+    return guard
 
 
 def _unit_noise(y: Any) -> Any:

@@ -176,6 +176,7 @@ def test_pooling_the_first_tap_keeps_every_mean_and_removes_its_noise():
         ("min_lengthscale", 0.0),
         ("min_lengthscale", 2.0),
         ("step_guard", -0.01),
+        ("step_guard", 0.004),
         ("step_window", 0.0),
     ],
 )
@@ -262,15 +263,20 @@ def test_curve_bo_by_default_finds_the_ridge_from_24_episodes(curvature):
     np.testing.assert_allclose(rec, [0.36, -18.0], atol=1e-9)
     value = curvature.evaluate(rec[None], np.random.default_rng(1), 4000).mean()
     assert value == pytest.approx(-0.2195, abs=5e-4)  # the optimum: -0.2132
-    opt.step_guard = 0.0
-    unguarded = opt.recommend()
+    unguarded = opt.recommend(step_guard=0.0)
     np.testing.assert_allclose(unguarded, [0.38, -18.0], atol=1e-9)
     value = curvature.evaluate(unguarded[None], np.random.default_rng(1), 4000).mean()
     assert value == pytest.approx(-0.2647, abs=5e-4)
-    # one fit serves every c; the recommendations for other c come from it
+    # one fit serves every c; the recommendations for other c come from it, guarded too
     model = opt.fit()
     assert opt.fit(c=0.001) is model
-    assert opt.recommend(c=1.0)[0] < 0.25  # a tap costs as much as an error: decide early
+    assert opt.recommend(c=0.01)[0] == pytest.approx(0.38)
+    assert opt.recommend(c=0.01, step_guard=0.0)[0] == pytest.approx(0.40)
+    # a tap costs as much as an error: decide at once (the grid's lowest threshold, which the
+    # guard cannot lower)
+    np.testing.assert_allclose(opt.recommend(c=1.0), [0.01, -40.0], atol=1e-9)
+    with pytest.raises(ValueError, match="step_guard"):
+        opt.recommend(step_guard=0.001)  # less than half a grid step: no change at all
 
 
 def test_curve_bo_sees_the_step_only_in_a_stalled_episode_near_and_just_above(curvature):
@@ -290,7 +296,9 @@ def test_curve_bo_sees_the_step_only_in_a_stalled_episode_near_and_just_above(cu
         return opt._step_seen(g, threshold, opt.cost)
 
     assert seen(-8.0, 0.40)  # 0.436 lies in (0.40, 0.45]
-    assert seen(-10.0, 0.40)  # 2.1 mm away, within the kernel's half weight (6.8 mm)
+    # near: within the kernel's half weight, 1.18 lengthscales (6.8 mm)
+    assert seen(-10.0, 0.40) and seen(-14.0, 0.40)  # 2.1 and 6.1 mm away
+    assert not seen(-15.0, 0.40)  # 7.1 mm
     assert not seen(-8.0, 0.44)  # it stalled below the threshold: the fit has counted it
     assert not seen(-8.0, 0.38)  # more than the window (0.05) above
     assert not seen(-18.0, 0.40)  # 10 mm away
