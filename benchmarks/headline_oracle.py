@@ -93,8 +93,7 @@ def episodes(task: FocalPerceptionTask, focal: float, n: int, seed: int) -> Thre
 
 def stuck(curves: ThresholdCurves) -> tuple[float, np.ndarray]:
     """The share of episodes that never reach the cap, and the highest probability each reached."""
-    reached = np.where(curves.probability > 1.0, np.nan, curves.probability)
-    top = np.nanmax(reached, axis=1)
+    top = curves.highest
     never = top < CAP
     return float(never.mean()), top[never]
 

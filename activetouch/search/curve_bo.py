@@ -497,7 +497,7 @@ class ThresholdCurveBO(Optimiser):
         """
         curves = self.curves
         assert curves is not None
-        peak = np.where(curves.step > 0, curves.probability, -np.inf).max(axis=1)
+        peak = curves.highest
         lengthscale = float(self.lengthscales(c)[0])
         d2 = ((self._unit_others() - self._candidates[g]) ** 2).sum(axis=1)
         near = d2 < 2.0 * np.log(2.0) * lengthscale**2

@@ -105,6 +105,15 @@ class ThresholdCurves:
         """Number of episodes."""
         return int(self.taps.size)
 
+    @property
+    def highest(self) -> np.ndarray:
+        """The highest MAP probability each episode reached, shape (n,).
+
+        An episode decides at every threshold up to it; a forced episode
+        (:attr:`forced`) stalled just below it.
+        """
+        return np.where(self.step > 0, self.probability, -np.inf).max(axis=1)
+
     @classmethod
     def from_trajectories(
         cls,

@@ -153,6 +153,8 @@ def test_pooling_the_first_tap_keeps_every_mean_and_removes_its_noise():
     p = np.array([[0.3, 0.5, np.nan], [0.1, 0.4, 0.7], [0.35, np.nan, np.nan]])
     ok = np.array([[False, True, False], [True, False, True], [True, False, False]])
     curves = ThresholdCurves.from_trajectories(p, ok, taps=[2, 3, 1], max_steps=3)
+    # the padding (rows of fewer records) is not a probability reached
+    np.testing.assert_array_equal(curves.highest, [0.5, 0.7, 0.35])
     thresholds = np.array([0.05, 0.32, 0.45])
     taps, correct, _ = curves.outcomes(thresholds)
     pooled_taps, pooled_error = _pooled_first_tap(curves, thresholds, taps, 1.0 - correct)
@@ -285,7 +287,7 @@ def test_curve_bo_sees_the_step_only_in_a_stalled_episode_near_and_just_above(cu
     opt = make_optimiser("curve-bo", bounds, rng=0, n_init=6, candidates=41)
     optimise(curvature, opt, trials=24, seed=5)
     curves = opt.curves
-    peak = np.where(curves.step > 0, curves.probability, -np.inf).max(axis=1)
+    peak = curves.highest
     stalled = np.nonzero(curves.forced)[0]
     # two of the 24 ran to the step limit: at -7.9 mm (highest MAP probability 0.436) and -36 mm
     np.testing.assert_allclose(opt.X[stalled, 1], [-7.912, -36.0], atol=1e-3)
