@@ -44,6 +44,8 @@ from activetouch.tasks.perception import FocalPerceptionTask
 from activetouch.tasks.threshold_curves import ThresholdCurves
 
 OPTIMUM = -0.2132
+#: Issue 16's levels: returns within 5%, 10% and 25% of the optimum.
+NEAR5, NEAR10, NEAR25 = (OPTIMUM * (1 + f) for f in (0.05, 0.10, 0.25))
 #: The thresholds the oracle chooses from: ``ThresholdCurveBO``'s grid for the cap 0.6.
 THRESHOLDS = np.round(np.arange(0.01, 0.6001, 0.01), 3)
 CAP = 0.6
@@ -104,12 +106,11 @@ def set_clauses(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     Whether the set's mean is within 10% of the optimum, its worst run within
     25%, and at least 4 of its runs within 5%; one entry per whole set.
     """
-    near5, near10, near25 = (OPTIMUM * (1 + f) for f in (0.05, 0.10, 0.25))
     sets = np.asarray(values)[: len(values) // 10 * 10].reshape(-1, 10)
     return (
-        sets.mean(axis=1) >= near10,
-        sets.min(axis=1) >= near25,
-        (sets >= near5).sum(axis=1) >= 4,
+        sets.mean(axis=1) >= NEAR10,
+        sets.min(axis=1) >= NEAR25,
+        (sets >= NEAR5).sum(axis=1) >= 4,
     )
 
 
@@ -146,10 +147,9 @@ def main() -> None:
             share, top = stuck(episodes(task, focal, args.pool, args.seed))
             levels = np.quantile(top, [0.0, 0.1, 0.5]) if top.size else np.full(3, np.nan)
             print(f"| {focal:g} | {share:.4f} | " + ", ".join(f"{v:.3f}" for v in levels) + " |")
-    near5, near10, near25 = (OPTIMUM * (1 + f) for f in (0.05, 0.10, 0.25))
     print(
-        f"criterion per set of 10 runs: mean >= {near10:.4f}, every run >= {near25:.4f}, "
-        f">= 4 runs >= {near5:.4f}"
+        f"criterion per set of 10 runs: mean >= {NEAR10:.4f}, every run >= {NEAR25:.4f}, "
+        f">= 4 runs >= {NEAR5:.4f}"
     )
     print(
         "| focal (mm) | best threshold, true return | rule | mean | runs within 5% "
@@ -176,7 +176,7 @@ def main() -> None:
             print(
                 f"| {focal:g} | {THRESHOLDS[best]:.2f}, {truth[best]:.4f} | {name} "
                 f"| {v.mean():.4f} "
-                f"| {np.mean(v >= near5):.2f} | {np.mean(v >= near25):.3f} | {mean_ok.mean():.2f} "
+                f"| {np.mean(v >= NEAR5):.2f} | {np.mean(v >= NEAR25):.3f} | {mean_ok.mean():.2f} "
                 f"| {worst_ok.mean():.2f} | {four_ok.mean():.2f} "
                 f"| {(mean_ok & worst_ok & four_ok).mean():.2f} |"
             )

@@ -35,7 +35,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 # the benchmarks are scripts: the one beside this one is importable by name
-from headline_oracle import OPTIMUM, set_clauses
+from headline_oracle import NEAR5, NEAR10, NEAR25, set_clauses
 
 from activetouch.experiments import TaskSpec
 from activetouch.search import Bounds
@@ -113,12 +113,11 @@ def one_run(seed: int) -> tuple[dict[str, dict[float, float]], int]:
 
 def summary(values: np.ndarray) -> str:
     """Issue 16's figures for one rule's returns at c = 0.1 (runs in order)."""
-    within5, within10, worst = 1.05 * OPTIMUM, 1.1 * OPTIMUM, 1.25 * OPTIMUM
     mean_ok, worst_ok, four_ok = set_clauses(values)
     return (
-        f"within 5% {int(np.sum(values >= within5))}, 10% {int(np.sum(values >= within10))} "
+        f"within 5% {int(np.sum(values >= NEAR5))}, 10% {int(np.sum(values >= NEAR10))} "
         f"of {values.size}; mean {values.mean():.4f}, worst {values.min():.4f}; "
-        f"{int(np.sum(values < worst))} runs more than 25% short; of {mean_ok.size} sets of 10: "
+        f"{int(np.sum(values < NEAR25))} runs more than 25% short; of {mean_ok.size} sets of 10: "
         f"mean {int(mean_ok.sum())}, worst {int(worst_ok.sum())}, 4 of 10 {int(four_ok.sum())}, "
         f"all three {int((mean_ok & worst_ok & four_ok).sum())}"
     )
